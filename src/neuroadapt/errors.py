@@ -1,0 +1,49 @@
+"""Errors raised at the boundary: bad input and numerical divergence."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class ScenarioError(ValueError):
+    """A scenario (or a field of it) is invalid.  The message names the field, the
+    value given and what is allowed."""
+
+    def __init__(self, message: str, problems: list[dict] | None = None):
+        super().__init__(message)
+        self.problems = problems or []
+
+    @classmethod
+    def from_validation(cls, err, prefix: str = "") -> "ScenarioError":
+        problems = []
+        lines = []
+        for e in err.errors(include_url=False):
+            loc = ".".join(str(p) for p in e["loc"] if not isinstance(p, int) or True)
+            loc = f"{prefix}{loc}" if loc else prefix.rstrip(".") or "(scenario)"
+            value = e.get("input")
+            shown = repr(value)
+            if len(shown) > 80:
+                shown = shown[:77] + "..."
+            problems.append({"field": loc, "value": shown, "message": e["msg"]})
+            lines.append(f"field '{loc}': {e['msg']} (got {shown})")
+        return cls("invalid scenario:\n  " + "\n  ".join(lines), problems)
+
+
+class SimulationDiverged(RuntimeError):
+    """The closed loop left the finite / bounded region.  Carries the time and state."""
+
+    def __init__(self, t: float, state: dict[str, np.ndarray], bound: float):
+        self.t = float(t)
+        self.state = state
+        self.bound = bound
+        worst = []
+        for name, v in state.items():
+            v = np.asarray(v, dtype=float).reshape(-1)
+            bad = ~(np.abs(v) <= bound)
+            if bad.any():
+                worst.append(f"{name}={np.array2string(v[bad][:4], precision=4)}")
+        shown = ", ".join(worst) or "(none)"
+        q = np.array2string(np.asarray(state.get("q", [])), precision=4)
+        super().__init__(
+            f"simulation diverged at t = {self.t:.6g} s: state entries non-finite or beyond "
+            f"|x| <= {bound:g}: {shown}; q = {q}")

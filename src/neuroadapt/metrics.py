@@ -1,0 +1,83 @@
+"""Performance metrics (SPEC §6), from recorded signals or from the kernel's running sums.
+
+Over the grid t_k = k dt, k = 0 … N, per joint and summed over joints:
+
+* ISE = ∫ e² dt, IAE = ∫ |e| dt, ITAE = ∫ t |e| dt — true integrals, trapezoidal rule;
+* ``raw_ise``, ``raw_iae``, ``raw_itae`` — the thesis's convention: plain sums over the
+  samples, no dt (Table 5.1 looks like these at dt = 1e-4);
+* RMS over the samples (4.29): ``rms_e`` = √(Σ‖e_k‖² / (N+1)), likewise ``rms_r``;
+* effort: ``rms_tau``, ``max_tau``, ``int_tau2`` = ∫‖τ‖² dt, ``tv_u`` = Σ|u_k − u_{k−1}|
+  (chattering of the command);
+* ``rms_est_error`` = √(Σ‖f̂_k − f_k‖² / (N+1)) for controllers that estimate the
+  unknown dynamics f (adaptive, composite, SLNN, MLNN).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._kernels import loop as _l
+
+
+def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    w = np.zeros_like(t)
+    if t.size > 1:
+        d = np.diff(t)
+        w[:-1] += 0.5 * d
+        w[1:] += 0.5 * d
+    return w
+
+
+def _finish(per_joint: dict[str, np.ndarray], n_samples: int, has_est: bool) -> dict:
+    """Per-joint sums → metric dict (totals, per-joint lists, RMS)."""
+    m: dict = {}
+    for key in ("ise", "iae", "itae", "raw_ise", "raw_iae", "raw_itae", "int_tau2", "tv_u"):
+        v = per_joint[key]
+        m[key] = float(v.sum())
+        m[f"{key}_joint"] = v.tolist()
+    for key, src in (("rms_e", "sum_e2"), ("rms_r", "sum_r2"), ("rms_tau", "sum_tau2")):
+        v = per_joint[src]
+        m[key] = float(np.sqrt(v.sum() / n_samples))
+        m[f"{key}_joint"] = np.sqrt(v / n_samples).tolist()
+    for key in ("max_tau", "max_e"):
+        v = per_joint[key]
+        m[key] = float(v.max())
+        m[f"{key}_joint"] = v.tolist()
+    if has_est:
+        v = per_joint["sum_est2"]
+        m["rms_est_error"] = float(np.sqrt(v.sum() / n_samples))
+        m["rms_est_error_joint"] = np.sqrt(v / n_samples).tolist()
+    m["n_samples"] = int(n_samples)
+    return m
+
+
+def from_signals(t, e, r, tau, u, f_hat=None, f_true=None) -> dict:
+    """Metrics of recorded signals (arrays of shape (N+1, n) on the grid ``t``)."""
+    t = np.asarray(t, dtype=float)
+    e, r, tau, u = (np.asarray(a, dtype=float).reshape(t.size, -1) for a in (e, r, tau, u))
+    w = _trapezoid_weights(t)[:, None]
+    ae = np.abs(e)
+    pj = {
+        "ise": (w * e * e).sum(0), "iae": (w * ae).sum(0), "itae": (w * t[:, None] * ae).sum(0),
+        "raw_ise": (e * e).sum(0), "raw_iae": ae.sum(0), "raw_itae": (t[:, None] * ae).sum(0),
+        "sum_e2": (e * e).sum(0), "sum_r2": (r * r).sum(0), "sum_tau2": (tau * tau).sum(0),
+        "int_tau2": (w * tau * tau).sum(0), "tv_u": np.abs(np.diff(u, axis=0)).sum(0),
+        "max_tau": np.abs(tau).max(0), "max_e": ae.max(0),
+    }
+    has_est = f_hat is not None
+    if has_est:
+        d = np.asarray(f_hat, dtype=float).reshape(t.size, -1) - np.asarray(f_true, dtype=float).reshape(t.size, -1)
+        pj["sum_est2"] = (d * d).sum(0)
+    return _finish(pj, t.size, has_est)
+
+
+def from_accumulators(acc: np.ndarray, n_samples: int, has_est: bool) -> dict:
+    """Metrics from the compiled loop's running sums (every integration step)."""
+    pj = {
+        "ise": acc[_l.ISE], "iae": acc[_l.IAE], "itae": acc[_l.ITAE],
+        "raw_ise": acc[_l.RAW_SE], "raw_iae": acc[_l.RAW_AE], "raw_itae": acc[_l.RAW_TAE],
+        "sum_e2": acc[_l.RAW_SE], "sum_r2": acc[_l.SUM_R2], "sum_tau2": acc[_l.SUM_TAU2],
+        "int_tau2": acc[_l.INT_TAU2], "tv_u": acc[_l.TV_U], "max_tau": acc[_l.MAX_TAU],
+        "max_e": acc[_l.MAX_E], "sum_est2": acc[_l.SUM_EST2],
+    }
+    return _finish(pj, n_samples, has_est)

@@ -1,0 +1,416 @@
+"""Scenarios: one validated, frozen description of a run (plant, actuator, reference,
+controller, simulation), loadable from and writable to TOML, with presets.
+
+Field paths such as ``"simulation.dt"`` or ``"actuator.deadzone.kind"`` address any
+field; :func:`preset` and the command line's ``--set`` take them.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+import tomli_w
+from pydantic import Field, ValidationError, model_validator
+
+from . import controllers as ctl
+from ._config import Config
+from ._kernels import actuators as _ka
+from ._kernels import plants as _kp
+from .errors import ScenarioError
+
+PosFloat = Annotated[float, Field(gt=0)]
+
+
+class Plant(Config):
+    """The manipulator.  Two links: (2.9) with the PLANT block's values; one link: (2.7)."""
+
+    kind: Literal["two_link", "one_link"] = Field("two_link", description="two_link (2.9) or one_link (2.7).")
+    p1: PosFloat = Field(3.473, description="p1 = I1 + I2 + m2 l1² [kg m²] (two links).")
+    p2: PosFloat = Field(0.242, description="p2 = m2 l1 lc2, the cos q2 coefficient [kg m²] (two links).")
+    p3: PosFloat = Field(0.196, description="p3 = I2 = M22 [kg m²] (two links).")
+    fv1: float = Field(5.3, ge=0, description="Viscous friction of joint 1 [N m s] (two links).")
+    fv2: float = Field(1.1, ge=0, description="Viscous friction of joint 2 [N m s] (two links).")
+    J: PosFloat = Field(1.0 / 33.13, description="Inertia J [kg m²] (one link; 1/J = 33.13).")
+    B: float = Field(0.33 / 33.13, ge=0, description="Viscous friction B [N m s] (one link; B/J = 0.33).")
+
+    @model_validator(mode="after")
+    def _positive_mass(self):
+        # det M(q) = p1 p3 − p3² − p2² cos² q2 must stay > 0 for every q2 (Property 2.1)
+        if self.kind == "two_link" and not self.p1 * self.p3 - self.p3 ** 2 - self.p2 ** 2 > 0:
+            raise ValueError(f"p1 = {self.p1:g}, p2 = {self.p2:g}, p3 = {self.p3:g} give a mass matrix that "
+                             "is not positive definite for every q2; need p1 p3 > p3² + p2²")
+        return self
+
+    @property
+    def n(self) -> int:
+        return 2 if self.kind == "two_link" else 1
+
+    @property
+    def code(self) -> int:
+        return _kp.TWO_LINK if self.kind == "two_link" else _kp.ONE_LINK
+
+    def model(self):
+        from .models import OneLinkMotor, TwoLinkArm
+
+        if self.kind == "two_link":
+            return TwoLinkArm(self.p1, self.p2, self.p3, self.fv1, self.fv2)
+        return OneLinkMotor(self.J, self.B)
+
+    def pack(self) -> np.ndarray:
+        return self.model().params()
+
+
+class Deadzone(Config):
+    """Input deadzone (3.1) with widths d⁺(t) > 0 > d⁻(t).
+
+    Default profile (SPEC §2): d⁺ = 0.35 + 0.05 sin(0.5 t), d⁻ = −0.14 − 0.04 sin(0.7 t),
+    the same on every joint.
+    """
+
+    kind: Literal["none", "constant", "sinusoidal", "random"] = Field(
+        "sinusoidal", description="none, constant, sinusoidal, or random piecewise-constant.")
+    joints: list[bool] | None = Field(None, description="Deadzone on per joint (default: all on).")
+    d_plus: PosFloat = Field(0.35, description="d⁺ (constant) or its mean (sinusoidal) [N m].")
+    d_minus: float = Field(-0.14, lt=0, description="d⁻ (constant) or its mean (sinusoidal) [N m].")
+    d_plus_amplitude: float = Field(0.05, description="Sinusoidal: amplitude of d⁺ [N m].")
+    d_plus_omega: float = Field(0.5, ge=0, description="Sinusoidal: angular frequency of d⁺ [rad/s].")
+    d_plus_phase: float = Field(0.0, description="Sinusoidal: phase of d⁺ [rad].")
+    d_minus_amplitude: float = Field(-0.04, description="Sinusoidal: amplitude of d⁻ [N m].")
+    d_minus_omega: float = Field(0.7, ge=0, description="Sinusoidal: angular frequency of d⁻ [rad/s].")
+    d_minus_phase: float = Field(0.0, description="Sinusoidal: phase of d⁻ [rad].")
+    segment: PosFloat = Field(1.0, description="Random: duration of each constant segment [s].")
+    d_plus_range: list[float] = Field([0.3, 0.4], description="Random: d⁺ uniform in [lo, hi] [N m].")
+    d_minus_range: list[float] = Field([-0.18, -0.1], description="Random: d⁻ uniform in [lo, hi] [N m].")
+    seed: int = Field(0, ge=0, description="Random: seed of the width sequence.")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if self.kind == "sinusoidal":
+            if self.d_plus - abs(self.d_plus_amplitude) <= 0:
+                raise ValueError(f"d_plus - |d_plus_amplitude| = {self.d_plus - abs(self.d_plus_amplitude):g} "
+                                 "must stay > 0 (d⁺(t) > 0)")
+            if self.d_minus + abs(self.d_minus_amplitude) >= 0:
+                raise ValueError(f"d_minus + |d_minus_amplitude| = {self.d_minus + abs(self.d_minus_amplitude):g} "
+                                 "must stay < 0 (d⁻(t) < 0)")
+        for name, rng, sign in (("d_plus_range", self.d_plus_range, 1), ("d_minus_range", self.d_minus_range, -1)):
+            if len(rng) != 2 or not rng[0] <= rng[1] or not (sign * rng[0] > 0 and sign * rng[1] > 0):
+                raise ValueError(f"{name} = {rng} must be [lo, hi] with lo <= hi, "
+                                 f"{'both > 0' if sign > 0 else 'both < 0'}")
+        return self
+
+
+class InverseDeadzone(Config):
+    """Inverse deadzone (3.2), block Inv_DZ, built on the upper bounds d̄⁺, d̄⁻ of the widths."""
+
+    enabled: bool = Field(True, description="Apply the inverse deadzone to the controller torque.")
+    dbar_plus: float = Field(0.4, ge=0, description="d̄⁺ [N m].")
+    dbar_minus: float = Field(-0.18, le=0, description="d̄⁻ [N m].")
+
+
+class Actuator(Config):
+    """Actuator chain: controller torque τ → inverse deadzone → u → deadzone → τ_in."""
+
+    deadzone: Deadzone = Field(default_factory=Deadzone)
+    inverse: InverseDeadzone = Field(default_factory=InverseDeadzone)
+
+    def pack(self, n: int, horizon: float) -> np.ndarray:
+        dz = self.deadzone
+        kind = {"none": _ka.DZ_NONE, "constant": _ka.DZ_CONSTANT, "sinusoidal": _ka.DZ_SINUSOIDAL,
+                "random": _ka.DZ_RANDOM}[dz.kind]
+        joints = dz.joints if dz.joints is not None else [True] * n
+        head = [kind, float(self.inverse.enabled), self.inverse.dbar_plus, self.inverse.dbar_minus,
+                float(joints[0]), float(joints[1]) if n > 1 else 0.0]
+        if dz.kind == "constant":
+            prof = [dz.d_plus, dz.d_minus]
+        elif dz.kind == "sinusoidal":
+            prof = [dz.d_plus, dz.d_plus_amplitude, dz.d_plus_omega, dz.d_plus_phase,
+                    dz.d_minus, dz.d_minus_amplitude, dz.d_minus_omega, dz.d_minus_phase]
+        elif dz.kind == "random":
+            n_seg = int(math.floor(horizon / dz.segment)) + 1
+            rng = np.random.default_rng(np.random.SeedSequence([dz.seed, 3]))
+            w = np.empty((n_seg, n, 2))
+            w[:, :, 0] = rng.uniform(dz.d_plus_range[0], dz.d_plus_range[1], (n_seg, n))
+            w[:, :, 1] = rng.uniform(dz.d_minus_range[0], dz.d_minus_range[1], (n_seg, n))
+            prof = [dz.segment, n_seg, *w.reshape(-1)]
+        else:
+            prof = []
+        return np.array(head + prof, dtype=float)
+
+
+class SineTerm(Config):
+    amplitude: list[float] = Field(description="Amplitude per joint [rad].")
+    omega: list[float] = Field(description="Angular frequency per joint [rad/s].")
+    phase: list[float] | None = Field(None, description="Phase per joint [rad] (default 0).")
+
+
+class Reference(Config):
+    """Desired path q_d(t) = offset + amplitude sin(ω t + φ) (+ harmonics), per joint.
+
+    Default: the thesis path (5.50), q_d = 2.5 + 1.2 sin t on every joint.
+    """
+
+    kind: Literal["sinusoid", "constant"] = Field("sinusoid", description="sinusoid or constant set-point.")
+    offset: list[float] | None = Field(None, description="Offset per joint [rad] (default 2.5).")
+    amplitude: list[float] | None = Field(None, description="Amplitude per joint [rad] (default 1.2).")
+    omega: list[float] | None = Field(None, description="Angular frequency per joint [rad/s] (default 1).")
+    phase: list[float] | None = Field(None, description="Phase per joint [rad] (default 0).")
+    harmonics: list[SineTerm] = Field([], description="Extra sine terms added to the sinusoid.")
+
+    def pack(self, n: int) -> np.ndarray:
+        def v(x, d):
+            return np.full(n, d) if x is None else np.asarray(x, dtype=float)
+        off = v(self.offset, 2.5)
+        if self.kind == "constant":
+            return np.concatenate([[0.0], off])
+        terms = [(v(self.amplitude, 1.2), v(self.omega, 1.0), v(self.phase, 0.0))]
+        terms += [(v(h.amplitude, 0.0), v(h.omega, 0.0), v(h.phase, 0.0)) for h in self.harmonics]
+        rp = [float(len(terms))]
+        for j in range(n):
+            rp.append(off[j])
+            for a, w, p in terms:
+                rp += [a[j], w[j], p[j]]
+        return np.array(rp)
+
+    def vectors(self):
+        yield "offset", self.offset
+        yield "amplitude", self.amplitude
+        yield "omega", self.omega
+        yield "phase", self.phase
+        for i, h in enumerate(self.harmonics):
+            yield f"harmonics.{i}.amplitude", h.amplitude
+            yield f"harmonics.{i}.omega", h.omega
+            yield f"harmonics.{i}.phase", h.phase
+
+
+class Simulation(Config):
+    """Horizon, integrator, initial conditions, recording and seed."""
+
+    horizon: PosFloat = Field(10.0, description="Final time T [s].")
+    dt: PosFloat = Field(1e-4, description="Integration step [s] (RK4), the thesis's sampling time.")
+    method: Literal["rk4", "solve_ivp"] = Field("rk4", description="rk4 (compiled, fixed step) or solve_ivp (scipy, check).")
+    ivp_method: Literal["RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = Field(
+        "DOP853", description="solve_ivp method.")
+    rtol: PosFloat = Field(1e-8, description="solve_ivp relative tolerance.")
+    atol: PosFloat = Field(1e-10, description="solve_ivp absolute tolerance.")
+    max_step: PosFloat | None = Field(None, description="solve_ivp largest step [s] (default: dt·stride).")
+    stride: Annotated[int, Field(ge=1)] = Field(1, description="Record every stride-th step.")
+    q0: list[float] | None = Field(None, description="Initial joint angles [rad] (default q_d(0)).")
+    qd0: list[float] | None = Field(None, description="Initial joint velocities [rad/s] (default 0).")
+    seed: Annotated[int, Field(ge=0)] = Field(0, description="Seed of the random initial weights.")
+    divergence_bound: PosFloat = Field(1e6, description="A state entry beyond this magnitude is divergence.")
+
+    @model_validator(mode="after")
+    def _grid(self):
+        if self.dt > self.horizon:
+            raise ValueError(f"dt = {self.dt:g} must not exceed horizon = {self.horizon:g}")
+        n = round(self.horizon / self.dt)
+        if abs(n * self.dt - self.horizon) > 1e-9 * self.horizon:
+            raise ValueError(f"horizon = {self.horizon:g} must be a whole number of steps dt = {self.dt:g}")
+        if n > 50_000_000:
+            raise ValueError(f"horizon / dt = {n} steps; at most 50 000 000 are allowed")
+        return self
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.horizon / self.dt)
+
+
+class Scenario(Config):
+    """A complete closed-loop experiment."""
+
+    name: str = Field("custom", description="Name shown in reports.")
+    description: str = Field("", description="Free text.")
+    plant: Plant = Field(default_factory=Plant)
+    actuator: Actuator = Field(default_factory=Actuator)
+    reference: Reference = Field(default_factory=Reference)
+    controller: ctl.ControllerConfig = Field(default_factory=ctl.MLNN)
+    simulation: Simulation = Field(default_factory=Simulation)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _one_link_defaults(cls, data: Any):
+        if not isinstance(data, dict):
+            return data
+        plant = data.get("plant")
+        kind = plant.get("kind") if isinstance(plant, dict) else getattr(plant, "kind", None)
+        c = data.get("controller")
+        if kind == "one_link" and isinstance(c, dict):
+            extra = ctl.ONE_LINK_DEFAULTS.get(c.get("kind", "mlnn"), {})
+            data = {**data, "controller": {**extra, **c}}
+        return data
+
+    @model_validator(mode="after")
+    def _shapes(self):
+        n = self.plant.n
+        kind = self.controller.kind
+        if self.plant.kind not in ctl.PLANTS[kind]:
+            raise ValueError(f"controller.kind = {kind!r} is not available for plant.kind = "
+                             f"{self.plant.kind!r} (allowed: {', '.join(k for k, p in ctl.PLANTS.items() if self.plant.kind in p)})")
+        checks = [(f"reference.{k}", v) for k, v in self.reference.vectors()]
+        checks += [("actuator.deadzone.joints", self.actuator.deadzone.joints),
+                   ("simulation.q0", self.simulation.q0), ("simulation.qd0", self.simulation.qd0)]
+        c = self.controller
+        for f in ("kp", "ki", "kd", "offset", "amplitude", "omega", "phase"):
+            if hasattr(c, f):
+                checks.append((f"controller.{f}", getattr(c, f)))
+        for path, v in checks:
+            if v is not None and len(v) != n:
+                raise ValueError(f"{path} = {v} must have {n} entries (one per joint)")
+        for name, shape in _matrix_shapes(c, n).items():
+            v = getattr(c, name, None)
+            if v is not None and np.shape(np.asarray(v, dtype=object)) != shape:
+                raise ValueError(f"controller.{name} must have shape {shape}, got {np.shape(np.asarray(v, dtype=object))}")
+        return self
+
+    # ---- conversions -------------------------------------------------------------
+    def to_dict(self) -> dict:
+        return self.model_dump(mode="json", exclude_none=True)
+
+    def to_toml(self, path: str | Path | None = None) -> str:
+        text = tomli_w.dumps(self.to_dict())
+        if path is not None:
+            Path(path).write_text(text)
+        return text
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Scenario":
+        try:
+            return cls.model_validate(data)
+        except ValidationError as err:
+            raise ScenarioError.from_validation(err) from None
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> "Scenario":
+        path = Path(path)
+        try:
+            text = path.read_bytes().decode("utf-8")
+        except UnicodeDecodeError:
+            raise ScenarioError(f"{path}: not a UTF-8 text (TOML) file") from None
+        except OSError as err:
+            raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as err:
+            raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+        if not data:
+            raise ScenarioError(f"{path}: empty scenario file (expected sections such as [plant], [controller])")
+        return cls.from_dict(data)
+
+    def with_overrides(self, overrides: dict[str, Any] | None) -> "Scenario":
+        """A new scenario with fields replaced by dotted path: ``{"simulation.dt": 1e-3}``."""
+        if not overrides:
+            return self
+        data = self.to_dict()
+        for path, value in overrides.items():
+            set_path(data, path, value)
+        return Scenario.from_dict(data)
+
+
+def _matrix_shapes(c, n: int) -> dict[str, tuple[int, ...]]:
+    nin = 1 + 5 * n
+    L = getattr(c, "L", 0)
+    shapes = {}
+    if c.kind in ("slnn", "mlnn"):
+        shapes["W_hat0"] = (L + 1, n)
+    if c.kind == "mlnn":
+        shapes["V_hat0"] = (nin, L)
+    if c.kind in ("adaptive", "composite"):
+        p = (2 if n == 1 else 7) if c.kind == "adaptive" else (3 if n == 1 else 7)
+        shapes["theta_hat0"] = (p,)
+    return shapes
+
+
+def _plain(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def set_path(data: dict, path: str, value: Any) -> None:
+    """Set ``data[a][b][c] = value`` for ``path = "a.b.c"``; unknown sections are an error."""
+    keys = path.split(".")
+    if not all(keys):
+        raise ScenarioError(f"field path {path!r} is not a dotted path such as 'simulation.dt'")
+    node = data
+    for i, k in enumerate(keys[:-1]):
+        nxt = node.get(k) if isinstance(node, dict) else None
+        if nxt is None:
+            if k in _SECTIONS.get(".".join(keys[:i]), ()):
+                nxt = node[k] = {}
+            else:
+                raise ScenarioError(f"field path {path!r}: no section {'.'.join(keys[:i + 1])!r}")
+        if not isinstance(nxt, dict):
+            raise ScenarioError(f"field path {path!r}: {'.'.join(keys[:i + 1])!r} is a value, not a section")
+        node = nxt
+    if keys == ["controller", "kind"] and node.get("kind") != value:
+        # a new kind starts from that kind's defaults (keep the variant if it has one)
+        keep = {k: node[k] for k in ("variant",) if k in node}
+        node.clear()
+        node.update(keep)
+    node[keys[-1]] = _plain(value)
+
+
+_SECTIONS = {"": ("plant", "actuator", "reference", "controller", "simulation"),
+             "actuator": ("deadzone", "inverse")}
+
+
+# ---- presets ------------------------------------------------------------------------
+PRESETS: dict[str, dict] = {
+    "thesis-2link": {
+        "description": "Planar two-link arm with time-varying deadzone and inverse deadzone, "
+                       "path (5.50), 10 s at dt = 1e-4 (thesis chapter 5).",
+        "plant": {"kind": "two_link"},
+        "controller": {"kind": "mlnn"},
+    },
+    "thesis-1link": {
+        "description": "One-link motor (4.8) with time-varying deadzone and inverse deadzone, "
+                       "q_d = 2.5 + 1.2 sin t, 10 s at dt = 1e-4 (thesis chapter 4).",
+        "plant": {"kind": "one_link"},
+        "controller": {"kind": "adaptive"},
+    },
+}
+
+
+def presets() -> dict[str, str]:
+    """Preset names and their one-line descriptions."""
+    return {k: v["description"] for k, v in PRESETS.items()}
+
+
+def preset(name: str, controller: str | None = None, variant: str | None = None,
+           overrides: dict[str, Any] | None = None) -> Scenario:
+    """A validated, frozen preset scenario.
+
+    Parameters
+    ----------
+    name : str
+        ``"thesis-2link"`` or ``"thesis-1link"`` (see :func:`presets`).
+    controller : str, optional
+        Controller kind (see :func:`neuroadapt.controllers.available`); default: the
+        preset's.
+    variant : {"thesis", "corrected"}, optional
+        For ``slnn`` / ``mlnn``; default ``"thesis"``.
+    overrides : dict, optional
+        Dotted field paths to values, e.g. ``{"simulation.dt": 1e-3}``.
+    """
+    if name not in PRESETS:
+        raise ScenarioError(f"preset {name!r} does not exist (allowed: {', '.join(PRESETS)})")
+    data = copy.deepcopy(PRESETS[name])
+    if controller is not None:
+        if controller not in ctl.KINDS:
+            raise ScenarioError(f"controller {controller!r} does not exist (allowed: {', '.join(ctl.KINDS)})")
+        data["controller"] = {"kind": controller}
+    kind = data["controller"]["kind"]
+    if variant is not None:
+        if kind not in ("slnn", "mlnn"):
+            raise ScenarioError(f"variant applies to slnn and mlnn only, not to controller {kind!r}")
+        data["controller"]["variant"] = variant
+    data["name"] = f"{name}/{kind}" + (f"/{data['controller']['variant']}" if "variant" in data["controller"] else "")
+    scenario = Scenario.from_dict(data)
+    return scenario.with_overrides(overrides)

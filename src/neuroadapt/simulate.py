@@ -1,0 +1,217 @@
+"""Simulation: assemble the closed loop of a scenario and integrate it.
+
+``method = "rk4"``: the compiled fixed-step classical RK4 (the reference integrator,
+one compiled call, no Python in the time loop).  ``method = "solve_ivp"``: scipy's
+adaptive solvers on the very same compiled right-hand side, as an independent check.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import metrics as _metrics
+from ._kernels import loop as _l
+from .errors import SimulationDiverged
+from .scenario import Scenario
+
+
+@dataclass(frozen=True)
+class Assembled:
+    """A scenario packed into the kernel's arrays."""
+
+    plant: int
+    pp: np.ndarray
+    ap: np.ndarray
+    rp: np.ndarray
+    ckind: int
+    cp: np.ndarray
+    x0: np.ndarray
+    n: int
+    states: dict[str, tuple[int, tuple[int, ...]]]
+    info: dict = field(default_factory=dict)
+
+
+def assemble(s: Scenario) -> Assembled:
+    """Pack a scenario for the compiled loop (initial state included)."""
+    n = s.plant.n
+    rp = s.reference.pack(n)
+    q_des0 = np.zeros(n)
+    from ._kernels import references as _kr
+
+    _kr.evaluate(rp, 0.0, n, q_des0, np.zeros(n), np.zeros(n))
+    q0 = q_des0 if s.simulation.q0 is None else np.asarray(s.simulation.q0, dtype=float)
+    qd0 = np.zeros(n) if s.simulation.qd0 is None else np.asarray(s.simulation.qd0, dtype=float)
+    info: dict = {}
+    c = s.controller
+    if c.kind == "state_feedback":
+        A, B = s.plant.model().state_space()
+        packed = c.pack(n, s.simulation.seed, q0, qd0, s.plant.code, A=A, B=B)
+        K = packed.params[1:3]
+        poles = np.linalg.eigvals(A - B @ K[None, :])
+        info["gain_K"] = K.tolist()
+        info["closed_loop_poles"] = [[float(p.real), float(p.imag)] for p in sorted(poles, key=lambda z: z.imag)]
+    else:
+        packed = c.pack(n, s.simulation.seed, q0, qd0, s.plant.code)
+    x0 = np.concatenate([q0, qd0, packed.x0])
+    states = {k: (2 * n + off, shape) for k, (off, shape) in packed.states.items()}
+    return Assembled(s.plant.code, s.plant.pack(), s.actuator.pack(n, s.simulation.horizon), rp,
+                     packed.code, packed.params, x0, n, states, info)
+
+
+@dataclass(frozen=True)
+class Result:
+    """One simulated run.  Arrays have the recorded times as first axis.
+
+    ``tau`` is the controller torque, ``u`` the command after the inverse deadzone,
+    ``tau_in`` the torque reaching the joint after the deadzone; ``f_hat`` / ``f_true``
+    the controller's estimate of the unknown dynamics and its true value (zero for
+    controllers without one); ``states`` the controller states by name.
+    """
+
+    scenario: Scenario
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    q_des: np.ndarray
+    qd_des: np.ndarray
+    qdd_des: np.ndarray
+    e: np.ndarray
+    r: np.ndarray
+    tau: np.ndarray
+    u: np.ndarray
+    tau_in: np.ndarray
+    f_hat: np.ndarray
+    f_true: np.ndarray
+    d_plus: np.ndarray
+    d_minus: np.ndarray
+    states: dict[str, np.ndarray]
+    metrics: dict
+    info: dict
+
+    @property
+    def e_norm(self) -> np.ndarray:
+        """‖e(t)‖ (figure 5.6)."""
+        return np.linalg.norm(self.e, axis=1)
+
+    @property
+    def r_norm(self) -> np.ndarray:
+        """‖r(t)‖ (figure 5.7)."""
+        return np.linalg.norm(self.r, axis=1)
+
+    @property
+    def has_estimate(self) -> bool:
+        return "rms_est_error" in self.metrics
+
+
+def _true_params(s: Scenario) -> np.ndarray | None:
+    """The θ that θ̂ (or Φ̂) estimates, rigid-body part only (dz varies in time)."""
+    c = s.controller.kind
+    if c not in ("adaptive", "composite"):
+        return None
+    m = s.plant.model()
+    if s.plant.kind == "one_link":
+        return np.array([m.B, m.J]) if c == "adaptive" else m.theta[:2]
+    return m.theta[:5]
+
+
+def _state_dict(a: Assembled, X: np.ndarray) -> dict[str, np.ndarray]:
+    out = {}
+    for name, (off, shape) in a.states.items():
+        size = int(np.prod(shape))
+        out[name] = X[:, off:off + size].reshape((X.shape[0],) + shape)
+    return out
+
+
+def _diverged(a: Assembled, t: float, x: np.ndarray, bound: float) -> SimulationDiverged:
+    n = a.n
+    state = {"q": x[:n], "qd": x[n:2 * n]}
+    state.update({k: v[0] for k, v in _state_dict(a, x[None, :]).items()})
+    return SimulationDiverged(t, state, bound)
+
+
+def _rk4(s: Scenario, a: Assembled):
+    sim = s.simulation
+    N = sim.n_steps
+    n_rec = N // sim.stride + 1
+    rec_x = np.empty((n_rec, a.x0.size))
+    rec_aux = np.empty((n_rec, _l.N_AUX, a.n))
+    acc = np.zeros((_l.N_ACC, a.n))
+    status, k, x = _l.integrate(a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N,
+                                sim.stride, sim.divergence_bound, rec_x, rec_aux, acc)
+    if status != _l.OK:
+        raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
+    t = np.arange(n_rec) * (sim.dt * sim.stride)
+    has_est = bool(np.any(rec_aux[:, _l.F_HAT] != 0.0)) or s.controller.kind in ("adaptive", "composite", "slnn", "mlnn")
+    return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, has_est)
+
+
+def _solve_ivp(s: Scenario, a: Assembled):
+    from scipy.integrate import solve_ivp
+
+    sim = s.simulation
+    N = sim.n_steps
+    t_rec = np.arange(N // sim.stride + 1) * (sim.dt * sim.stride)
+    warm = np.zeros(int(a.cp[1]) + a.n + 2 if a.ckind == 5 else 4)
+    bound = sim.divergence_bound
+
+    def f(t, x):
+        dx, _ = _l.rhs_only(t, x, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)
+        return dx
+
+    def blowup(t, x):
+        return bound - np.max(np.abs(x)) if np.all(np.isfinite(x)) else -1.0
+
+    blowup.terminal = True
+    sol = solve_ivp(f, (0.0, t_rec[-1]), a.x0, method=sim.ivp_method, t_eval=t_rec, rtol=sim.rtol,
+                    atol=sim.atol, max_step=sim.max_step or np.inf, events=blowup)
+    if sol.status == 1 or not sol.success or sol.y.shape[1] != t_rec.size or not np.all(np.isfinite(sol.y)):
+        t_bad = float(sol.t[-1]) if sol.t.size else 0.0
+        x_bad = sol.y[:, -1] if sol.y.size else a.x0
+        if sol.status == 1 and sol.y_events and len(sol.y_events[0]):
+            t_bad, x_bad = float(sol.t_events[0][0]), sol.y_events[0][0]
+        raise _diverged(a, t_bad, x_bad, bound)
+    X = sol.y.T.copy()
+    aux = np.empty((t_rec.size, _l.N_AUX, a.n))
+    for i, (ti, xi) in enumerate(zip(t_rec, X)):
+        aux[i] = _l.rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1]
+    has_est = s.controller.kind in ("adaptive", "composite", "slnn", "mlnn")
+    m = _metrics.from_signals(t_rec, aux[:, _l.E], aux[:, _l.R], aux[:, _l.TAU], aux[:, _l.U],
+                              aux[:, _l.F_HAT] if has_est else None, aux[:, _l.F_TRUE] if has_est else None)
+    m["nfev"] = int(sol.nfev)
+    return t_rec, X, aux, m
+
+
+def simulate(scenario: Scenario) -> Result:
+    """Simulate one scenario.
+
+    Raises
+    ------
+    SimulationDiverged
+        If a state becomes non-finite or exceeds ``simulation.divergence_bound``; the
+        error carries the time and the state.
+    """
+    a = assemble(scenario)
+    start = time.perf_counter()
+    run = _rk4 if scenario.simulation.method == "rk4" else _solve_ivp
+    t, X, aux, m = run(scenario, a)
+    wall = time.perf_counter() - start
+    n = a.n
+    states = _state_dict(a, X)
+    theta = _true_params(scenario)
+    if theta is not None:
+        est = states["Phi_hat" if "Phi_hat" in states else "theta_hat"][:, :theta.size]
+        err = np.linalg.norm(est - theta, axis=1)
+        states["theta_error"] = err
+        m["theta_error_final"] = float(err[-1])
+    m.update(a.info)
+    info = {"wall_time_s": wall, "method": scenario.simulation.method, "n_steps": scenario.simulation.n_steps,
+            "n_states": int(a.x0.size), **a.info}
+    return Result(scenario=scenario, t=t, q=X[:, :n], qd=X[:, n:2 * n],
+                  q_des=aux[:, _l.Q_DES].copy(), qd_des=aux[:, _l.QD_DES].copy(), qdd_des=aux[:, _l.QDD_DES].copy(),
+                  e=aux[:, _l.E].copy(), r=aux[:, _l.R].copy(), tau=aux[:, _l.TAU].copy(), u=aux[:, _l.U].copy(),
+                  tau_in=aux[:, _l.TAU_IN].copy(), f_hat=aux[:, _l.F_HAT].copy(), f_true=aux[:, _l.F_TRUE].copy(),
+                  d_plus=aux[:, _l.D_PLUS].copy(), d_minus=aux[:, _l.D_MINUS].copy(),
+                  states=states, metrics=m, info=info)
