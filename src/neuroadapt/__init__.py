@@ -14,11 +14,11 @@ from . import actuators, controllers, metrics, models
 from .errors import ScenarioError, SimulationDiverged
 from .models import OneLinkMotor, TwoLinkArm
 from .scenario import Scenario, preset, presets
-from .simulate import Result, simulate
+from .simulate import BatchItem, Result, simulate, simulate_batch
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "OneLinkMotor", "Result", "Scenario", "ScenarioError", "SimulationDiverged", "TwoLinkArm",
-    "actuators", "controllers", "metrics", "models", "preset", "presets", "simulate", "__version__",
+    "BatchItem", "OneLinkMotor", "Result", "Scenario", "ScenarioError", "SimulationDiverged", "TwoLinkArm",
+    "actuators", "controllers", "metrics", "models", "preset", "presets", "simulate", "simulate_batch", "__version__",
 ]

@@ -105,6 +105,18 @@ class Result:
     def has_estimate(self) -> bool:
         return "rms_est_error" in self.metrics
 
+    def to_dataframe(self):
+        """All recorded signals as a pandas DataFrame, units in ``df.attrs["units"]``."""
+        from .io import to_dataframe
+
+        return to_dataframe(self)
+
+    def plot(self, fig=None):
+        """The standard figure set (tracking, errors, torques, estimates) on one figure."""
+        from .plots import plot_result
+
+        return plot_result(self, fig=fig)
+
 
 def _true_params(s: Scenario) -> np.ndarray | None:
     """The θ that θ̂ (or Φ̂) estimates, rigid-body part only (dz varies in time)."""
@@ -215,3 +227,30 @@ def simulate(scenario: Scenario) -> Result:
                   tau_in=aux[:, _l.TAU_IN].copy(), f_hat=aux[:, _l.F_HAT].copy(), f_true=aux[:, _l.F_TRUE].copy(),
                   d_plus=aux[:, _l.D_PLUS].copy(), d_minus=aux[:, _l.D_MINUS].copy(),
                   states=states, metrics=m, info=info)
+
+
+@dataclass(frozen=True)
+class BatchItem:
+    """Outcome of one scenario of a batch: metrics, or the divergence time and message."""
+
+    status: str  # "ok" or "diverged"
+    metrics: dict
+    t_diverged: float | None = None
+    message: str | None = None
+
+
+def simulate_batch(scenarios: list[Scenario]) -> list[BatchItem]:
+    """Run many scenarios and return their metrics (no time series).
+
+    A diverging scenario is reported in its own item; the others are unaffected.
+    Each item is bit-identical to :func:`simulate` of that scenario alone.
+    """
+    out = []
+    for s in scenarios:
+        try:
+            res = simulate(s)
+        except SimulationDiverged as err:
+            out.append(BatchItem("diverged", {}, err.t, str(err)))
+            continue
+        out.append(BatchItem("ok", res.metrics))
+    return out

@@ -1,0 +1,165 @@
+"""Random and grid variations of scenario fields, for Monte Carlo sweeps and robust tuning.
+
+A *parameter* names a scenario field by its dotted path and a distribution::
+
+    {"path": "actuator.deadzone.d_plus", "kind": "uniform", "low": 0.3, "high": 0.4}
+    {"path": "plant.p1", "kind": "normal", "mean": 1.0, "std": 0.1, "mode": "scale"}
+
+``mode = "scale"`` multiplies the base scenario's value (e.g. payload: p1..p3 × s);
+``mode = "absolute"`` (default) sets it.  Vector fields (e.g. ``simulation.q0``) take the
+same draw on every entry unless ``per_entry = true``.
+
+Sample ``i`` draws from its own generator, seeded by ``SeedSequence([seed, i])``:
+any sample can be redrawn alone, and the draws do not depend on how samples are
+chunked or scheduled.  Grid parameters enumerate their values in mixed radix over the
+sample index (the first grid parameter varies slowest).
+"""
+
+from __future__ import annotations
+
+import itertools
+from typing import Annotated, Any, Literal, Union
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from ._config import Config
+from .errors import ScenarioError
+from .scenario import Scenario
+
+
+class _Param(Config):
+    path: str = Field(description="Dotted scenario field path, e.g. actuator.deadzone.d_plus.")
+    mode: Literal["absolute", "scale"] = Field("absolute", description="Set the value, or scale the base value.")
+    per_entry: bool = Field(False, description="For vector fields: an independent draw per entry.")
+
+
+class Uniform(_Param):
+    kind: Literal["uniform"] = "uniform"
+    low: float
+    high: float
+
+    @model_validator(mode="after")
+    def _check(self):
+        if not self.low <= self.high:
+            raise ValueError(f"uniform needs low <= high, got low = {self.low}, high = {self.high}")
+        return self
+
+    def draw(self, rng, size):
+        return rng.uniform(self.low, self.high, size)
+
+
+class Normal(_Param):
+    kind: Literal["normal"] = "normal"
+    mean: float
+    std: float = Field(ge=0)
+
+    def draw(self, rng, size):
+        return rng.normal(self.mean, self.std, size)
+
+
+class LogUniform(_Param):
+    kind: Literal["loguniform"] = "loguniform"
+    low: float = Field(gt=0)
+    high: float = Field(gt=0)
+
+    @model_validator(mode="after")
+    def _check(self):
+        if not self.low <= self.high:
+            raise ValueError(f"loguniform needs 0 < low <= high, got low = {self.low}, high = {self.high}")
+        return self
+
+    def draw(self, rng, size):
+        return np.exp(rng.uniform(np.log(self.low), np.log(self.high), size))
+
+
+class Choice(_Param):
+    kind: Literal["choice"] = "choice"
+    values: list[Any] = Field(min_length=1)
+
+    def draw(self, rng, size):
+        idx = rng.integers(0, len(self.values), size)
+        return np.array(self.values, dtype=object)[idx]
+
+
+class Grid(_Param):
+    kind: Literal["grid"] = "grid"
+    values: list[Any] = Field(min_length=1)
+
+
+Param = Annotated[Union[Uniform, Normal, LogUniform, Choice, Grid], Field(discriminator="kind")]
+
+
+def _get(data: dict, path: str):
+    node: Any = data
+    for k in path.split("."):
+        if not isinstance(node, dict) or k not in node:
+            return None
+        node = node[k]
+    return node
+
+
+def _field_exists(base: Scenario, path: str) -> bool:
+    """Whether ``path`` names a field of the base scenario's schema."""
+    model: Any = base
+    for k in path.split("."):
+        fields = type(model).model_fields if hasattr(type(model), "model_fields") else {}
+        if k not in fields:
+            return False
+        model = getattr(model, k)
+        if model is None or not hasattr(type(model), "model_fields"):
+            return k == path.split(".")[-1]
+    return True
+
+
+def check(base: Scenario, params: list[Param]) -> None:
+    """Reject unknown field paths and scaling of fields without a base value."""
+    data = base.to_dict()
+    for p in params:
+        if not _field_exists(base, p.path):
+            raise ScenarioError(f"parameter path {p.path!r} is not a field of the scenario "
+                                f"(e.g. actuator.deadzone.d_plus, plant.p1, simulation.q0)")
+        if p.mode == "scale" and _get(data, p.path) is None:
+            raise ScenarioError(f"parameter {p.path!r}: mode 'scale' needs a base value, and the base "
+                                "scenario leaves this field at its default (None); use mode 'absolute'")
+
+
+def n_grid(params: list[Param]) -> int:
+    """Number of grid points (product of grid sizes; 1 without grid parameters)."""
+    return int(np.prod([len(p.values) for p in params if isinstance(p, Grid)] or [1]))
+
+
+def overrides(base: Scenario, params: list[Param], seed: int, index: int) -> dict[str, Any]:
+    """The field overrides of sample ``index`` (a pure function of seed and index)."""
+    rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
+    data = base.to_dict()
+    grids = [p for p in params if isinstance(p, Grid)]
+    sizes = [len(g.values) for g in grids]
+    combo = next(itertools.islice(itertools.product(*[range(s) for s in sizes]), index % max(1, int(np.prod(sizes or [1]))), None)) if grids else ()
+    out: dict[str, Any] = {}
+    gi = 0
+    for p in params:
+        current = _get(data, p.path)
+        is_vec = isinstance(current, list)
+        size = len(current) if (is_vec and p.per_entry) else None
+        if isinstance(p, Grid):
+            v: Any = p.values[combo[gi]]
+            gi += 1
+        else:
+            v = p.draw(rng, size)
+        v = v.tolist() if isinstance(v, np.ndarray) else (v.item() if isinstance(v, np.generic) else v)
+        if p.mode == "scale":
+            if is_vec:
+                vs = v if isinstance(v, list) else [v] * len(current)
+                v = [c * s for c, s in zip(current, vs)]
+            else:
+                v = current * v
+        elif is_vec and not isinstance(v, list):
+            v = [v] * len(current)
+        out[p.path] = v
+    return out
+
+
+def sample(base: Scenario, params: list[Param], seed: int, index: int) -> Scenario:
+    """Scenario of sample ``index``."""
+    return base.with_overrides(overrides(base, params, seed, index))
