@@ -80,6 +80,14 @@ def logistic(a):
 
 
 @njit(cache=True)
+def activation_derivative(s, kind):
+    """σ̂' from the unit's output s = σ(a): 0.5 (1 − s²) (MLNN block) or s (1 − s)."""
+    if kind == DERIV_THESIS:
+        return 0.5 * (1.0 - s * s)
+    return s * (1.0 - s)
+
+
+@njit(cache=True)
 def nn_input(q, qd, q_des, qd_des, qdd_des, X):
     """X = [1, q, q̇, q_d, q̇_d, q̈_d] (SLNN/MLNN blocks; 11 entries for two links)."""
     n = q.shape[0]
@@ -389,10 +397,7 @@ def law(ckind, plant_kind, pp, cp, t, q, qd, q_des, qd_des, qdd_des, e, e_dot, r
     for l in range(L):
         s = logistic(A[l])
         sig[1 + l] = s
-        if deriv == DERIV_THESIS:
-            dsig[l] = 0.5 * (1.0 - s * s)
-        else:
-            dsig[l] = s * (1.0 - s)
+        dsig[l] = activation_derivative(s, deriv)
     nV = matrix_norm(norm_kind, V, warm[0:L], scratch)
     nWn = matrix_norm(norm_kind, W, warm[L:L + n], scratch)
     robust = c_v * (v_bar + nV) ** 2 + c_w * (w_bar + nWn) ** 2
