@@ -351,7 +351,8 @@ def set_path(data: dict, path: str, value: Any) -> None:
         node = nxt
     if keys == ["controller", "kind"] and node.get("kind") != value:
         # a new kind starts from that kind's defaults (keep the variant if it has one)
-        keep = {k: node[k] for k in ("variant",) if k in node}
+        cls = ctl.KINDS.get(value) if isinstance(value, str) else None
+        keep = {k: node[k] for k in ("variant",) if k in node and cls is not None and k in cls.model_fields}
         node.clear()
         node.update(keep)
     node[keys[-1]] = _plain(value)
