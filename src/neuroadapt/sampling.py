@@ -5,6 +5,10 @@ A *parameter* names a scenario field by its dotted path and a distribution::
     {"path": "actuator.deadzone.d_plus", "kind": "uniform", "low": 0.3, "high": 0.4}
     {"path": "plant.p1", "kind": "normal", "mean": 1.0, "std": 0.1, "mode": "scale"}
 
+Distributions: ``uniform`` (low, high), ``normal`` (mean, std), ``loguniform``
+(0 < low <= high), ``integers`` (low..high, both included; e.g. the seed of a random
+deadzone profile), ``choice`` (values, equally likely) and ``grid`` (values, enumerated).
+
 ``mode = "scale"`` multiplies the base scenario's value (e.g. payload: p1..p3 × s);
 ``mode = "absolute"`` (default) sets it.  Vector fields (e.g. ``simulation.q0``) take the
 same draw on every entry unless ``per_entry = true``.
@@ -17,8 +21,7 @@ sample index (the first grid parameter varies slowest).
 
 from __future__ import annotations
 
-import itertools
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -73,6 +76,21 @@ class LogUniform(_Param):
         return np.exp(rng.uniform(np.log(self.low), np.log(self.high), size))
 
 
+class Integers(_Param):
+    kind: Literal["integers"] = "integers"
+    low: int = Field(description="Smallest value (included).")
+    high: int = Field(description="Largest value (included).")
+
+    @model_validator(mode="after")
+    def _check(self):
+        if not self.low <= self.high:
+            raise ValueError(f"integers needs low <= high, got low = {self.low}, high = {self.high}")
+        return self
+
+    def draw(self, rng, size):
+        return rng.integers(self.low, self.high, size, endpoint=True)
+
+
 class Choice(_Param):
     kind: Literal["choice"] = "choice"
     values: list[Any] = Field(min_length=1)
@@ -87,7 +105,7 @@ class Grid(_Param):
     values: list[Any] = Field(min_length=1)
 
 
-Param = Annotated[Union[Uniform, Normal, LogUniform, Choice, Grid], Field(discriminator="kind")]
+Param = Annotated[Union[Uniform, Normal, LogUniform, Integers, Choice, Grid], Field(discriminator="kind")]
 
 
 def _get(data: dict, path: str):
@@ -112,10 +130,33 @@ def _field_exists(base: Scenario, path: str) -> bool:
     return True
 
 
+def _is_list_field(base: Scenario, path: str) -> bool:
+    """Whether the schema types the field at ``path`` as a list (e.g. simulation.q0)."""
+    model: Any = base
+    keys = path.split(".")
+    for k in keys[:-1]:
+        model = getattr(model, k)
+    ann = type(model).model_fields[keys[-1]].annotation
+    return any(get_origin(a) is list for a in (ann, *get_args(ann)))
+
+
+def _vector_len(base: Scenario, path: str, current: Any) -> int | None:
+    """Entries of a vector field: those of its base value, or one per joint if unset."""
+    if isinstance(current, list):
+        return len(current)
+    if current is None and _is_list_field(base, path):
+        return base.plant.n
+    return None
+
+
 def check(base: Scenario, params: list[Param]) -> None:
-    """Reject unknown field paths and scaling of fields without a base value."""
+    """Reject unknown or repeated field paths and scaling of fields without a base value."""
     data = base.to_dict()
+    seen: set[str] = set()
     for p in params:
+        if p.path in seen:
+            raise ScenarioError(f"parameter path {p.path!r} is given twice; give each field one distribution")
+        seen.add(p.path)
         if not _field_exists(base, p.path):
             raise ScenarioError(f"parameter path {p.path!r} is not a field of the scenario "
                                 f"(e.g. actuator.deadzone.d_plus, plant.p1, simulation.q0)")
@@ -133,17 +174,18 @@ def overrides(base: Scenario, params: list[Param], seed: int, index: int) -> dic
     """The field overrides of sample ``index`` (a pure function of seed and index)."""
     rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
     data = base.to_dict()
-    grids = [p for p in params if isinstance(p, Grid)]
-    sizes = [len(g.values) for g in grids]
-    combo = next(itertools.islice(itertools.product(*[range(s) for s in sizes]), index % max(1, int(np.prod(sizes or [1]))), None)) if grids else ()
+    sizes = [len(p.values) for p in params if isinstance(p, Grid)]
+    # mixed radix, first grid parameter slowest; the grid repeats every n_grid samples
+    combo = np.unravel_index(index % n_grid(params), sizes) if sizes else ()
     out: dict[str, Any] = {}
     gi = 0
     for p in params:
         current = _get(data, p.path)
-        is_vec = isinstance(current, list)
-        size = len(current) if (is_vec and p.per_entry) else None
+        n_vec = _vector_len(base, p.path, current)
+        is_vec = n_vec is not None
+        size = n_vec if (is_vec and p.per_entry) else None
         if isinstance(p, Grid):
-            v: Any = p.values[combo[gi]]
+            v: Any = p.values[int(combo[gi])]
             gi += 1
         else:
             v = p.draw(rng, size)
@@ -155,7 +197,7 @@ def overrides(base: Scenario, params: list[Param], seed: int, index: int) -> dic
             else:
                 v = current * v
         elif is_vec and not isinstance(v, list):
-            v = [v] * len(current)
+            v = [v] * n_vec
         out[p.path] = v
     return out
 
