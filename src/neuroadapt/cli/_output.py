@@ -1,0 +1,131 @@
+"""Output of ``run`` and ``compare``: metric tables (rich, Markdown, CSV) and figures.
+
+matplotlib, pandas and pyarrow are imported only inside the functions that write files.
+"""
+
+from __future__ import annotations
+
+import csv
+import io as _io
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from rich.table import Table
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..simulate import Result
+
+#: Unit of each metric (SPEC §6); ``raw_*`` are sample sums without dt.
+METRIC_UNITS = {
+    "ise": "rad² s", "iae": "rad s", "itae": "rad s²", "raw_ise": "rad²", "raw_iae": "rad", "raw_itae": "rad s",
+    "rms_e": "rad", "rms_r": "rad/s", "max_e": "rad", "rms_tau": "N m", "max_tau": "N m",
+    "int_tau2": "N² m² s", "tv_u": "N m", "rms_est_error": "N m", "theta_error_final": "mixed",
+}
+
+#: The columns of the comparison table, in order.
+COMPARE_COLUMNS = ("ise", "iae", "itae", "rms_e", "raw_ise", "raw_iae", "raw_itae", "rms_tau", "max_tau",
+                   "int_tau2", "tv_u", "rms_est_error")
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+def metrics_table(metrics: dict, title: str) -> Table:
+    """A rich table of one run's metrics: total, per joint, unit."""
+    table = Table(title=title, title_justify="left")
+    table.add_column("metric")
+    table.add_column("total", justify="right")
+    table.add_column("per joint", justify="right")
+    table.add_column("unit")
+    for key, unit in METRIC_UNITS.items():
+        if key in metrics:
+            table.add_row(key, _fmt(metrics[key]), _fmt(metrics.get(f"{key}_joint")), unit)
+    for key in ("gain_K", "closed_loop_poles"):
+        if key in metrics:
+            table.add_row(key, _fmt(metrics[key]), "", "")
+    return table
+
+
+def compare_rows(metrics: dict[str, dict], scales: dict[str, dict] | None) -> list[dict]:
+    """One row per controller label: the :data:`COMPARE_COLUMNS` (and the effort scale)."""
+    rows = []
+    for label, m in metrics.items():
+        kind, _, variant = label.partition("/")
+        row = {"controller": kind, "variant": variant or ""}
+        if scales is not None:
+            row["effort_scale"] = scales[label]["scale"]
+        row.update({k: m.get(k) for k in COMPARE_COLUMNS})
+        rows.append(row)
+    return rows
+
+
+#: The columns shown in the terminal (the files have all of :data:`COMPARE_COLUMNS`).
+TERMINAL_COLUMNS = ("effort_scale", "ise", "itae", "rms_e", "raw_ise", "raw_itae", "rms_tau", "max_tau", "tv_u")
+
+
+def compare_table(rows: list[dict], title: str) -> Table:
+    """A compact rich table of a comparison (error, thesis raw sums, effort)."""
+    table = Table(title=title, title_justify="left", caption="units: " + ", ".join(
+        f"{k} {METRIC_UNITS[k]}" for k in TERMINAL_COLUMNS if k in METRIC_UNITS), caption_justify="left")
+    keys = [k for k in TERMINAL_COLUMNS if k in rows[0]]
+    table.add_column("controller")
+    for k in keys:
+        table.add_column("scale" if k == "effort_scale" else k, justify="right")
+    for row in rows:
+        name = row["controller"] + (f"/{row['variant']}" if row["variant"] else "")
+        table.add_row(name, *(f"{row[k]:.4g}" if isinstance(row[k], float) else _fmt(row[k]) for k in keys))
+    return table
+
+
+def compare_markdown(rows: list[dict], title: str) -> str:
+    """The comparison as a GitHub-flavoured Markdown table (units in the header)."""
+    keys = list(rows[0])
+    head = [f"{k} [{METRIC_UNITS[k]}]" if k in METRIC_UNITS else k for k in keys]
+    lines = [f"# {title}", "", "| " + " | ".join(head) + " |",
+             "|" + "|".join("---" if k in ("controller", "variant") else "---:" for k in keys) + "|"]
+    lines += ["| " + " | ".join(_fmt(r[k]) for k in keys) + " |" for r in rows]
+    lines += ["", "ise, iae, itae: true integrals over [0, T]; raw_*: the thesis's convention, plain sums "
+              "over the samples (no dt); rms_*: over the samples (4.29); effort: rms_tau, max_tau, "
+              "int_tau2 = ∫‖τ‖² dt, tv_u = total variation of the command u."]
+    if "effort_scale" in keys:
+        lines.append("effort_scale: the factor applied to each controller's feedback gains so that its RMS "
+                     "torque matches the target (neuroadapt.effort.match_effort).")
+    return "\n".join(lines) + "\n"
+
+
+def compare_csv(rows: list[dict]) -> str:
+    """The comparison as CSV (full float precision, empty cell for a missing metric)."""
+    buf = _io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=list(rows[0]), lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: ("" if v is None else repr(v) if isinstance(v, float) else v) for k, v in r.items()})
+    return buf.getvalue()
+
+
+def write_run(result: "Result", out: Path) -> list[Path]:
+    """scenario.toml, metrics.json, timeseries.parquet and figures/result.{png,svg}."""
+    from .. import io
+
+    result.scenario.to_toml(out / "scenario.toml")
+    io.write_metrics(result, out / "metrics.json")
+    io.write_timeseries(result, out / "timeseries.parquet")
+    from .. import plots
+
+    plots.save_figure(plots.plot_result(result), out / "figures" / "result")
+    return sorted(p for p in out.rglob("*") if p.is_file())
+
+
+def write_overlays(results: dict[str, "Result"], folder: Path) -> None:
+    """The overlay figures (tracking, ‖e‖, ‖r‖, torque, …) of several runs."""
+    from .. import plots
+
+    for name, fig in plots.plot_overlay(results).items():
+        plots.save_figure(fig, folder / name)

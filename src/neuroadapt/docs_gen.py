@@ -1,0 +1,215 @@
+"""Generate the scenario reference page ``docs/scenario.md`` from the pydantic schema.
+
+Every section and field of :class:`neuroadapt.scenario.Scenario` — dotted path, type with
+its bounds, default, description — and every controller kind with its fields and
+one-link defaults (:data:`neuroadapt.controllers.ONE_LINK_DEFAULTS`).
+
+Usage::
+
+    python -m neuroadapt.docs_gen            # write docs/scenario.md
+    python -m neuroadapt.docs_gen --check    # exit 1 if docs/scenario.md is not current
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import sys
+import types
+import typing
+from pathlib import Path
+
+import annotated_types as at
+from pydantic import BaseModel
+from pydantic.fields import FieldInfo
+
+from . import controllers as ctl
+from . import scenario as sc
+
+DEFAULT_PATH = Path("docs") / "scenario.md"
+
+_BOUNDS = ((at.Gt, "gt", ">"), (at.Ge, "ge", "≥"), (at.Lt, "lt", "<"), (at.Le, "le", "≤"))
+
+
+def _bounds(metadata) -> list[str]:
+    out = []
+    for m in metadata:
+        for cls, attr, sym in _BOUNDS:
+            if isinstance(m, cls):
+                out.append(f"{sym} {getattr(m, attr):g}")
+        if isinstance(m, FieldInfo):
+            out += _bounds(m.metadata)
+    return out
+
+
+def type_name(annotation, metadata=()) -> str:
+    """A readable type: ``float > 0``, ``list[float] or none``, ``"rk4" | "solve_ivp"``."""
+    origin = typing.get_origin(annotation)
+    args = typing.get_args(annotation)
+    if origin is typing.Annotated:
+        return type_name(args[0], list(args[1:]) + list(metadata))
+    if origin is typing.Literal:
+        return " | ".join(f'"{a}"' if isinstance(a, str) else repr(a) for a in args)
+    if origin in (typing.Union, types.UnionType):
+        if all(inspect.isclass(a) and issubclass(a, BaseModel) for a in args):
+            return "table (by kind)"
+        rest = [a for a in args if a is not type(None)]
+        text = " or ".join(type_name(a, metadata) for a in rest)
+        return text + (" or none" if len(rest) < len(args) else "")
+    if origin is list:
+        return f"list[{type_name(args[0])}]"
+    if inspect.isclass(annotation) and issubclass(annotation, BaseModel):
+        return "table"
+    name = getattr(annotation, "__name__", str(annotation))
+    bounds = _bounds(metadata)
+    return name + (" " + ", ".join(bounds) if bounds else "")
+
+
+def _default(info: FieldInfo) -> str:
+    if info.default_factory is not None:
+        value = info.default_factory()
+        return "(section)" if isinstance(value, BaseModel) else f"`{value!r}`"
+    if info.is_required():
+        return "(required)"
+    if info.default is None:
+        return "none"
+    value = info.default
+    if isinstance(value, str):
+        return f'`"{value}"`'
+    if isinstance(value, bool):
+        return f"`{str(value).lower()}`"
+    return f"`{value!r}`"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|").replace("\n", " ")
+
+
+def _doc(cls) -> str:
+    return inspect.cleandoc(cls.__doc__ or "")
+
+
+def _table(model: type[BaseModel], prefix: str, one_link: dict | None = None) -> list[str]:
+    head = ["| path | type | default | description |", "|---|---|---|---|"]
+    if one_link is not None:
+        head = ["| path | type | default | one-link default | description |", "|---|---|---|---|---|"]
+    rows = []
+    fields = model.model_fields
+    for name in sorted(fields, key=lambda f: f != "kind"):  # the discriminator first
+        info = fields[name]
+        cells = [f"`{prefix}{name}`", type_name(info.annotation, info.metadata), _default(info)]
+        if one_link is not None:
+            cells.append(f"`{one_link[name]!r}`" if name in one_link else "")
+        if name == "kind" and not info.description:
+            cells.append("Selects this controller.")
+        else:
+            cells.append(info.description or _section_summary(info))
+        rows.append("| " + " | ".join(_cell(c) for c in cells) + " |")
+    return head + rows
+
+
+def _section_summary(info: FieldInfo) -> str:
+    """A section's description: the first line of its class docstring."""
+    ann = info.annotation
+    if typing.get_origin(ann) in (typing.Annotated, typing.Union, types.UnionType):
+        return "The controller, selected by its `kind`: see `[controller]` below."
+    if inspect.isclass(ann) and issubclass(ann, BaseModel):
+        return _doc(ann).split("\n\n")[0].replace("\n", " ")
+    return ""
+
+
+def _sections(model: type[BaseModel], prefix: str = ""):
+    """(path, model) of every nested section, depth first, ``model`` itself first."""
+    yield prefix.rstrip("."), model
+    for name, info in model.model_fields.items():
+        ann = info.annotation
+        if inspect.isclass(ann) and issubclass(ann, BaseModel):
+            yield from _sections(ann, f"{prefix}{name}.")
+
+
+_RULES = [
+    "`plant`: for two links the mass matrix must be positive definite for every q₂: p1 p3 > p3² + p2².",
+    "`actuator.deadzone`: sinusoidal widths must keep their sign, d_plus − |d_plus_amplitude| > 0 and "
+    "d_minus + |d_minus_amplitude| < 0; `d_plus_range` = [lo, hi] with 0 < lo ≤ hi, `d_minus_range` "
+    "with lo ≤ hi < 0.",
+    "`simulation`: dt ≤ horizon, horizon a whole number of steps dt, at most 50 000 000 steps.",
+    "Vectors per joint (`reference.*`, `simulation.q0`, `simulation.qd0`, `actuator.deadzone.joints`, "
+    "`controller.kp`/`ki`/`kd`, open-loop vectors) must have one entry per joint (2 for `two_link`, "
+    "1 for `one_link`).",
+    "`controller.W_hat0` has shape (L+1, n), `controller.V_hat0` shape (1+5n, L), "
+    "`controller.theta_hat0` length 7 (two links) or 2 (one-link adaptive, Φ = [B, J]) or 3 "
+    "(one-link composite, θ = [J, B, dz]).",
+    "`controller.kind` must be available for `plant.kind` (`state_feedback` is one-link only).",
+    "No unknown keys anywhere, no NaN or infinity.",
+]
+
+
+def render() -> str:
+    """The whole reference page as Markdown."""
+    lines = [
+        "# Scenario reference",
+        "",
+        "<!-- generated by `python -m neuroadapt.docs_gen` from the pydantic schema; do not edit -->",
+        "",
+        _doc(sc.Scenario) + " A scenario is a TOML file with the sections below; every field is "
+        "optional and has the default shown. Any field can be set from the command line with "
+        "`--set PATH=VALUE` (VALUE a TOML literal, e.g. `--set simulation.horizon=2` or "
+        "`--set reference.offset=[1.0, 2.0]`). `neuroadapt scenario show thesis-2link` prints a "
+        "complete file to start from.",
+        "",
+        "Units are SI: angles in rad, torques in N m, time in s. \"none\" as a default means the "
+        "field is left out of the file and the rule in its description applies.",
+        "",
+        "Naming of the two-link parameters: p1, p2, p3 follow the thesis (2.9)–(2.10); p2 is the "
+        "cos q₂ coefficient and p3 = M₂₂. The books of Dixon, Behal, Dawson et al., where this "
+        "direct-drive arm comes from, call the cos coefficient p3 and M₂₂ p2 — the same matrix, "
+        "names swapped.",
+        "",
+    ]
+    for path, model in _sections(sc.Scenario):
+        if path == "":
+            lines += ["## Top level", "", *_table(model, ""), ""]
+            continue
+        lines += [f"## `[{path}]`", "", _doc(model), "", *_table(model, f"{path}."), ""]
+        if model is sc.Reference:
+            lines += ["### `[[reference.harmonics]]` entries", "", _doc(sc.SineTerm) or
+                      "One extra sine term per entry.", "", *_table(sc.SineTerm, "reference.harmonics[i]."), ""]
+    lines += ["## `[controller]`", "",
+              "A table whose `kind` selects the controller; the other fields depend on the kind. "
+              "Switching `controller.kind` with `--set` starts from that kind's defaults. Where the "
+              "one-link (chapter 4) gains of the thesis differ from the two-link ones, the field's "
+              "default is the two-link value and the one-link value is filled in for "
+              "`plant.kind = \"one_link\"` unless the file gives one (column \"one-link default\").",
+              ""]
+    for kind, cls in ctl.KINDS.items():
+        plants = ", ".join(ctl.PLANTS[kind])
+        one = ctl.ONE_LINK_DEFAULTS.get(kind, {})
+        lines += [f"### `kind = \"{kind}\"`", "", _doc(cls), "",
+                  f"Equations: {ctl._EQUATIONS[kind]}. Plants: {plants}.", "",
+                  *_table(cls, "controller.", one_link=one if one else None), ""]
+    lines += ["## Rules checked across fields", "", *[f"- {r}" for r in _RULES], ""]
+    lines += ["## Presets", "", "| name | description |", "|---|---|"]
+    lines += [f"| `{name}` | {_cell(text)} |" for name, text in sc.presets().items()]
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m neuroadapt.docs_gen", description=__doc__.splitlines()[0])
+    parser.add_argument("--out", type=Path, default=DEFAULT_PATH, help="page to write (default docs/scenario.md)")
+    parser.add_argument("--check", action="store_true", help="exit 1 if the page is not current; write nothing")
+    args = parser.parse_args(argv)
+    text = render()
+    if args.check:
+        current = args.out.read_text() if args.out.exists() else None
+        if current != text:
+            print(f"{args.out} is not current: run python -m neuroadapt.docs_gen", file=sys.stderr)
+            return 1
+        return 0
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(text)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
