@@ -50,6 +50,9 @@ def _matrix(value, shape: tuple[int, ...], name: str) -> np.ndarray:
 
 class _Controller(Config):
     alpha: PosFloat = Field(2.0, description="α of the filtered error r = ė + α e (5.2).")
+    period: PosFloat | None = Field(
+        None, description="Sample period T_s [s] of a digital (sampled-data, ZOH) controller, a whole "
+                          "number of simulation.dt; default: continuous (see neuroadapt._kernels.sampled).")
 
     def pack(self, n: int, seed: int, q0: np.ndarray, qd0: np.ndarray, plant_kind: int) -> Packed:
         raise NotImplementedError

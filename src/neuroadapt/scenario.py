@@ -17,7 +17,9 @@ import numpy as np
 import tomli_w
 from pydantic import Field, ValidationError, model_validator
 
+from . import actuators as _act
 from . import controllers as ctl
+from . import sensors as _sens
 from ._config import Config
 from ._kernels import actuators as _ka
 from ._kernels import plants as _kp
@@ -113,18 +115,37 @@ class InverseDeadzone(Config):
 
 
 class Actuator(Config):
-    """Actuator chain: controller torque τ → inverse deadzone → u → deadzone → τ_in."""
+    """Actuator: controller torque τ → inverse deadzone (3.2) → u → ``chain`` elements,
+    in the listed order → deadzone (3.1) → τ_in.
+
+    ``chain`` is empty by default (the thesis actuator).  Each element's parameters
+    live in the section of its name (``actuator.saturation.u_max`` …) and are used
+    only if the element is in the chain; see :mod:`neuroadapt.actuators`.
+    """
 
     deadzone: Deadzone = Field(default_factory=Deadzone)
     inverse: InverseDeadzone = Field(default_factory=InverseDeadzone)
+    chain: list[_act.ElementName] = Field(
+        [], description="Elements between u and the deadzone, in order: saturation, backlash, "
+                        "backlash_inverse, deadband, delay, smooth_deadzone (default: none).")
+    saturation: _act.Saturation = Field(default_factory=_act.Saturation)
+    backlash: _act.Backlash = Field(default_factory=_act.Backlash)
+    backlash_inverse: _act.BacklashInverse = Field(default_factory=_act.BacklashInverse)
+    deadband: _act.Deadband = Field(default_factory=_act.Deadband)
+    delay: _act.Delay = Field(default_factory=_act.Delay)
+    smooth_deadzone: _act.SmoothDeadzone = Field(default_factory=_act.SmoothDeadzone)
 
-    def pack(self, n: int, horizon: float) -> np.ndarray:
+    def initial_state(self, n: int, dt: float) -> np.ndarray:
+        """The chain's discrete state at t = 0 (see :func:`neuroadapt.actuators.pack_chain`)."""
+        return _act.pack_chain(self, n, dt)[1]
+
+    def pack(self, n: int, horizon: float, dt: float = 1e-4) -> np.ndarray:
         dz = self.deadzone
         kind = {"none": _ka.DZ_NONE, "constant": _ka.DZ_CONSTANT, "sinusoidal": _ka.DZ_SINUSOIDAL,
                 "random": _ka.DZ_RANDOM}[dz.kind]
         joints = dz.joints if dz.joints is not None else [True] * n
         head = [kind, float(self.inverse.enabled), self.inverse.dbar_plus, self.inverse.dbar_minus,
-                float(joints[0]), float(joints[1]) if n > 1 else 0.0]
+                float(joints[0]), float(joints[1]) if n > 1 else 0.0, 0.0]
         if dz.kind == "constant":
             prof = [dz.d_plus, dz.d_minus]
         elif dz.kind == "sinusoidal":
@@ -139,7 +160,8 @@ class Actuator(Config):
             prof = [dz.segment, n_seg, *w.reshape(-1)]
         else:
             prof = []
-        return np.array(head + prof, dtype=float)
+        head[_ka.CHAIN_AT] = float(len(head) + len(prof))
+        return np.array(head + prof + _act.pack_chain(self, n, dt)[0], dtype=float)
 
 
 class SineTerm(Config):
@@ -230,6 +252,7 @@ class Scenario(Config):
     reference: Reference = Field(default_factory=Reference)
     controller: ctl.ControllerConfig = Field(default_factory=ctl.MLNN)
     simulation: Simulation = Field(default_factory=Simulation)
+    sensors: _sens.Sensors = Field(default_factory=_sens.Sensors)
 
     @model_validator(mode="before")
     @classmethod
@@ -265,6 +288,25 @@ class Scenario(Config):
             v = getattr(c, name, None)
             if v is not None and np.shape(np.asarray(v, dtype=object)) != shape:
                 raise ValueError(f"controller.{name} must have shape {shape}, got {np.shape(np.asarray(v, dtype=object))}")
+        return self
+
+    @model_validator(mode="after")
+    def _hardware(self):
+        # actuator chain, sampled-data period and sensors against the fine grid dt
+        dt = self.simulation.dt
+        _act.check_chain(self.actuator, self.plant.n, dt)
+        period = self.controller.period
+        if period is not None:
+            m = round(period / dt)
+            if m < 1 or abs(m * dt - period) > 1e-9 * period:
+                raise ValueError(f"controller.period = {period:g} s must be a whole number (>= 1) of "
+                                 f"steps simulation.dt = {dt:g} s")
+        _sens.check(self.sensors, period, self.plant.n)
+        stateful = [c for c in self.actuator.chain if c in _act.STATEFUL]
+        if self.simulation.method != "rk4" and (stateful or period is not None):
+            what = f"actuator.chain elements {stateful}" if stateful else "controller.period"
+            raise ValueError(f"{what} need simulation.method = 'rk4' (discrete states stepped on the "
+                             f"fixed grid), not {self.simulation.method!r}")
         return self
 
     # ---- conversions -------------------------------------------------------------
@@ -358,8 +400,8 @@ def set_path(data: dict, path: str, value: Any) -> None:
     node[keys[-1]] = _plain(value)
 
 
-_SECTIONS = {"": ("plant", "actuator", "reference", "controller", "simulation"),
-             "actuator": ("deadzone", "inverse")}
+_SECTIONS = {"": ("plant", "actuator", "reference", "controller", "simulation", "sensors"),
+             "actuator": ("deadzone", "inverse", *_act.ELEMENTS)}
 
 
 # ---- presets ------------------------------------------------------------------------

@@ -1,16 +1,35 @@
-"""Actuator kernels: the time-varying input deadzone (3.1) and its inverse (3.2).
+"""Actuator kernels: the time-varying input deadzone (3.1), its inverse (3.2), width
+profiles, and the ordered chain of further actuator elements (saturation, backlash and
+its inverse, deadband, input delay, smooth deadzone approximation).
 
-Actuator parameter array ``ap`` (built by :mod:`neuroadapt.actuators`):
+Signal path of one joint::
+
+    τ (controller) ─ inverse deadzone (3.2) ─ u ─ chain[0] ─ … ─ chain[-1] ─ deadzone (3.1) ─ τ_in
+
+Actuator parameter array ``ap`` (built by :meth:`neuroadapt.scenario.Actuator.pack`):
 
 ====  =====================================================================
 0     deadzone profile kind: 0 none, 1 constant, 2 sinusoidal, 3 random
 1     inverse deadzone on (1.0) or off (0.0)
 2, 3  inverse bounds d̄⁺, d̄⁻
 4, 5  deadzone on for joint 1, 2 (1.0 / 0.0)
-6 …   profile: constant ``[d⁺, d⁻]``; sinusoidal
+6     index of the chain block in ``ap``
+7 …   profile: constant ``[d⁺, d⁻]``; sinusoidal
       ``[d⁺0, a⁺, ω⁺, φ⁺, d⁻0, a⁻, ω⁻, φ⁻]`` with d(t) = d0 + a sin(ω t + φ);
       random ``[T_seg, n_seg, (d⁺, d⁻) for each segment and joint …]``
+chain ``[n_el, element, element, …]``, each element
+      ``[kind, state offset, n_par, n_par parameters]`` (per-joint parameters,
+      joint-major within each parameter: ``[p_1 … p_n, q_1 … q_n, …]``)
 ====  =====================================================================
+
+State of the chain (``hs``, the hardware state array; ``hs[0]`` counts the committed
+fine steps): the stateful elements (backlash, backlash inverse, delay) are *explicitly
+stepped discrete states*, not ODE states.  Their laws are rate-independent (backlash)
+or defined on the sample grid (delay), and their input (the inverse deadzone's output)
+jumps, so an ODE form v̇ = u̇ would need the derivative of a discontinuous signal.
+They are updated once per fine step, by the first RK4 stage (``commit = True``, time
+t_k); the other three stages see the element's response to their own input from the
+state committed at t_k, without changing it (a delay's output is held over the step).
 """
 
 from __future__ import annotations
@@ -22,6 +41,16 @@ DZ_NONE = 0
 DZ_CONSTANT = 1
 DZ_SINUSOIDAL = 2
 DZ_RANDOM = 3
+
+CHAIN_AT = 6
+PROFILE = 7
+
+EL_SATURATION = 1
+EL_BACKLASH = 2
+EL_DEADBAND = 3
+EL_DELAY = 4
+EL_SMOOTH_DEADZONE = 5
+EL_BACKLASH_INVERSE = 6
 
 
 @njit(cache=True)
@@ -45,34 +74,186 @@ def inverse_deadzone(tau, dbar_plus, dbar_minus):
 
 
 @njit(cache=True)
+def saturation(u, u_max):
+    """sat(u) = max(−u_max, min(u_max, u))."""
+    if u > u_max:
+        return u_max
+    if u < -u_max:
+        return -u_max
+    return u
+
+
+@njit(cache=True)
+def deadband(u, width, center):
+    """y = c (|u − c| ≤ w); u (|u − c| > w): no output change inside the band.
+
+    Unlike the deadzone (3.1) the output is not shifted outside the band: it jumps
+    from c to c ± w at the band's edges.
+    """
+    if abs(u - center) <= width:
+        return center
+    return u
+
+
+@njit(cache=True)
+def backlash(v_prev, u, width):
+    """Play operator of width b: v = min(u + b/2, max(u − b/2, v_prev)).
+
+    The output follows u − b/2 while u pushes upwards, u + b/2 while it pushes
+    downwards, and holds inside the play (Tao & Kokotović, 1996, slope m = 1).
+    """
+    h = 0.5 * width
+    lo = u - h
+    if v_prev < lo:
+        return lo
+    hi = u + h
+    if v_prev > hi:
+        return hi
+    return v_prev
+
+
+@njit(cache=True)
+def backlash_inverse(tau, tau_prev, u_prev, width):
+    """Backlash inverse: u = τ + b/2 (τ rising), τ − b/2 (τ falling), u_prev (τ held).
+
+    Followed by a backlash of the same width it gives v = τ after the first
+    reversal of τ: the jump of b at a reversal crosses the play at once.
+    """
+    if tau > tau_prev:
+        return tau + 0.5 * width
+    if tau < tau_prev:
+        return tau - 0.5 * width
+    return u_prev
+
+
+@njit(cache=True)
+def smooth_deadzone(u, d_plus, d_minus, eps):
+    """Smooth approximation of (3.1), for analysis only (not the thesis model):
+
+    D_ε(u) = ε ln(1 + e^{(u − d⁺)/ε}) − ε ln(1 + e^{(d⁻ − u)/ε}),
+
+    strictly increasing, C^∞, and |D_ε(u) − D(u)| ≤ ε ln 2 (equality at u = d⁺, d⁻).
+    """
+    a = (u - d_plus) / eps
+    b = (d_minus - u) / eps
+    return eps * (softplus(a) - softplus(b))
+
+
+@njit(cache=True)
+def softplus(a):
+    """ln(1 + e^a) without overflow."""
+    if a > 0.0:
+        return a + np.log1p(np.exp(-a))
+    return np.log1p(np.exp(a))
+
+
+@njit(cache=True)
 def widths(ap, t, j, n):
     """Deadzone widths (d⁺(t), d⁻(t)) of joint ``j``; (0, 0) where it is off."""
     kind = int(ap[0])
     if kind == DZ_NONE or ap[4 + j] == 0.0:
         return 0.0, 0.0
+    p = PROFILE
     if kind == DZ_CONSTANT:
-        return ap[6], ap[7]
+        return ap[p], ap[p + 1]
     if kind == DZ_SINUSOIDAL:
-        return (ap[6] + ap[7] * np.sin(ap[8] * t + ap[9]),
-                ap[10] + ap[11] * np.sin(ap[12] * t + ap[13]))
-    n_seg = int(ap[7])
-    k = int(t / ap[6])
+        return (ap[p] + ap[p + 1] * np.sin(ap[p + 2] * t + ap[p + 3]),
+                ap[p + 4] + ap[p + 5] * np.sin(ap[p + 6] * t + ap[p + 7]))
+    n_seg = int(ap[p + 1])
+    k = int(t / ap[p])
     if k >= n_seg:
         k = n_seg - 1
-    base = 8 + 2 * (k * n + j)
+    base = p + 2 + 2 * (k * n + j)
     return ap[base], ap[base + 1]
 
 
 @njit(cache=True)
+def chain_element(ap, i, j, n, u, hs, step, commit):
+    """Output of the chain element at ``ap[i]`` for joint ``j`` and input ``u``."""
+    kind = int(ap[i])
+    so = int(ap[i + 1])
+    p = i + 3
+    if kind == EL_SATURATION:
+        return saturation(u, ap[p + j])
+    if kind == EL_DEADBAND:
+        return deadband(u, ap[p + j], ap[p + n + j])
+    if kind == EL_SMOOTH_DEADZONE:
+        return smooth_deadzone(u, ap[p + j], ap[p + n + j], ap[p + 2 * n + j])
+    if kind == EL_BACKLASH:
+        v = backlash(hs[so + j], u, ap[p + j])
+        if commit:
+            hs[so + j] = v
+        return v
+    if kind == EL_BACKLASH_INVERSE:
+        # state: [τ_prev (n), u_prev (n), started]; before the first step τ_prev = τ_0
+        started = hs[so + 2 * n] != 0.0
+        tau_prev = hs[so + j] if started else u
+        u_prev = hs[so + n + j] if started else u
+        y = backlash_inverse(u, tau_prev, u_prev, ap[p + j])
+        if commit:
+            hs[so + j] = u
+            hs[so + n + j] = y
+            if j == n - 1:
+                hs[so + 2 * n] = 1.0
+        return y
+    if kind == EL_DELAY:
+        # ring buffer of the last `length` committed inputs per joint; output u_{k−m},
+        # 0 before t = τ_d (nothing was commanded before t = 0), held over each step
+        m = int(ap[p + j])
+        if m == 0:
+            return u
+        length = int(ap[p + n])
+        buf = so + j * length
+        if commit:
+            hs[buf + step % length] = u
+        if step < m:
+            return 0.0
+        return hs[buf + (step - m) % length]
+    return u
+
+
+@njit(cache=True)
 def apply(ap, t, tau, u, tau_in, d_plus, d_minus):
-    """Controller torque τ → command u (inverse deadzone) → joint torque τ_in (deadzone)."""
+    """:func:`apply_step` for a chain without state (no backlash, inverse, delay)."""
+    apply_step(ap, t, tau, u, tau_in, d_plus, d_minus, np.zeros(1), False)
+
+
+@njit(cache=True)
+def apply_step(ap, t, tau, u, tau_in, d_plus, d_minus, hs, commit):
+    """Controller torque τ → command u (inverse deadzone) → chain → deadzone → τ_in.
+
+    ``hs`` holds the chain's discrete states (``hs[0]``: committed steps so far);
+    ``commit`` is True once per fine step (its first RK4 stage), which advances them.
+    """
     n = tau.shape[0]
+    c0 = int(ap[CHAIN_AT])
+    n_el = int(ap[c0])
+    step = int(hs[0])
     for j in range(n):
         if ap[1] != 0.0:
             u[j] = inverse_deadzone(tau[j], ap[2], ap[3])
         else:
             u[j] = tau[j]
+        v = u[j]
+        i = c0 + 1
+        for _ in range(n_el):
+            v = chain_element(ap, i, j, n, v, hs, step, commit)
+            i += 3 + int(ap[i + 2])
         dp, dm = widths(ap, t, j, n)
         d_plus[j] = dp
         d_minus[j] = dm
-        tau_in[j] = deadzone(u[j], dp, dm)
+        tau_in[j] = deadzone(v, dp, dm)
+    if commit:
+        hs[0] = step + 1
+
+
+@njit(cache=True)
+def drive(ap, tau_seq, hs, tau_in_seq, u_seq):
+    """Feed a command sequence τ_k (rows, shape (K, n)) through :func:`apply_step`, one
+    committed step per row at t_k = k (deadzone widths of profile kind 0 or constant
+    only make sense here); writes τ_in and u per row.  For tests and plots."""
+    n = tau_seq.shape[1]
+    dp = np.zeros(n)
+    dm = np.zeros(n)
+    for k in range(tau_seq.shape[0]):
+        apply_step(ap, float(k), tau_seq[k], u_seq[k], tau_in_seq[k], dp, dm, hs, True)
