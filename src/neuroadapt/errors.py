@@ -25,7 +25,10 @@ class ScenarioError(ValueError):
             if len(shown) > 80:
                 shown = shown[:77] + "..."
             problems.append({"field": loc, "value": shown, "message": e["msg"]})
-            lines.append(f"field '{loc}': {e['msg']} (got {shown})")
+            # a cross-field rule (a model validator) gets the whole section as input: its
+            # message names the fields and values itself
+            whole = e["type"] == "value_error" and isinstance(value, dict)
+            lines.append(f"field '{loc}': {e['msg']}" + ("" if whole else f" (got {shown})"))
         return cls("invalid scenario:\n  " + "\n  ".join(lines), problems)
 
 

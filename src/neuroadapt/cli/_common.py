@@ -13,6 +13,7 @@ from typing import Any, Iterator
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 
 from ..errors import ScenarioError, SimulationDiverged
 from ..scenario import PRESETS, Scenario, preset
@@ -62,10 +63,10 @@ def handle_errors() -> Iterator[None]:
     try:
         yield
     except ScenarioError as err:
-        err_console.print(f"[bold red]error:[/] {err}", highlight=False, markup=True)
+        err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except SimulationDiverged as err:
-        err_console.print(f"[bold red]diverged:[/] {err}", highlight=False)
+        err_console.print(f"[bold red]diverged:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_DIVERGED) from None
 
 
@@ -94,7 +95,7 @@ def output_dir(out: Path) -> Iterator[Path]:
 
 
 def echo_error(message: str, code: int = EXIT_BAD_INPUT) -> None:
-    err_console.print(f"[bold red]error:[/] {message}", highlight=False)
+    err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
 
 
