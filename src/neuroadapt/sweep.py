@@ -1,0 +1,595 @@
+"""Monte Carlo robustness sweeps: many sampled scenarios × several controllers.
+
+A sweep file (TOML) names a base scenario, the controllers to compare, the number of
+samples, a seed and distributions over dotted scenario fields (:mod:`neuroadapt.sampling`)::
+
+    name = "deadzone"
+    samples = 64
+    seed = 2021
+    chunk_size = 8
+    controllers = ["pid", "adaptive", "slnn", "mlnn"]
+    variant = "thesis"
+    # match_effort = 3.0        # target RMS torque [N m], see below
+
+    [base]
+    preset = "thesis-2link"      # or: file = "scenario.toml" (relative to the sweep file)
+    [base.overrides]
+    "simulation.horizon" = 10.0
+
+    [[params]]
+    path = "actuator.deadzone.d_plus"
+    kind = "uniform"
+    low = 0.25
+    high = 0.45
+
+Row ``(i, c)`` of the result is a pure function of the sweep definition, the sample
+index i and the controller c: sample i draws from ``SeedSequence([seed, i])``
+(:func:`neuroadapt.sampling.overrides`).  Hence results do not depend on the chunk
+size, the scheduler or the number of workers, any sample can be replayed alone
+(:func:`replay`), and an interrupted sweep resumes to the very same table.
+
+Work is cut into chunks of ``chunk_size`` samples (all controllers of a sample in the
+same chunk).  Each finished chunk is written at once to ``DIR/parts/`` as a Parquet
+file (temporary name, then an atomic rename), so a killed driver loses at most the
+chunks in flight; ``DIR/sweep.json`` holds the definition, its hash and the resolved
+base scenarios, and a rerun on the same ``DIR`` skips the finished chunks.
+
+Fair comparison.  With ``match_effort = T`` each controller's feedback gains are first
+scaled by one factor s (:func:`neuroadapt.effort.match_effort`, bisection on log s)
+so that its RMS torque on the nominal scenario is T within ``effort_rtol``; all
+samples then use the scaled gains.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Literal
+
+import numpy as np
+from pydantic import Field, TypeAdapter, ValidationError, field_validator, model_validator
+
+from . import __version__, sampling
+from ._config import Config
+from ._kernels import _source_hash
+from .controllers import KINDS
+from .errors import ScenarioError, SimulationDiverged
+from .scenario import PRESETS, Scenario, preset
+from .simulate import simulate, simulate_batch
+
+FORMAT = 1
+MANIFEST = "sweep.json"
+PARTS = "parts"
+SAMPLES = "samples.parquet"
+
+_FIXED = ("sample", "controller", "kind", "variant", "status", "t_diverged", "message")
+_ADAPTER = TypeAdapter(list[sampling.Param])
+
+
+# ---- definition ---------------------------------------------------------------------
+class BaseSpec(Config):
+    """The nominal scenario: a preset or a scenario file, plus dotted-path overrides."""
+
+    preset: str | None = Field(None, description="Preset name (see neuroadapt.presets()).")
+    file: str | None = Field(None, description="Scenario TOML file, relative to the sweep file.")
+    overrides: dict[str, Any] = Field({}, description="Dotted field path -> value.")
+
+    @model_validator(mode="after")
+    def _one(self):
+        if (self.preset is None) == (self.file is None):
+            raise ValueError("give exactly one of base.preset and base.file")
+        if self.preset is not None and self.preset not in PRESETS:
+            raise ValueError(f"base.preset = {self.preset!r} does not exist (allowed: {', '.join(PRESETS)})")
+        return self
+
+
+class ControllerSpec(Config):
+    """One compared controller: its kind, variant, label and own overrides."""
+
+    kind: str = Field(description="Controller kind (neuroadapt.controllers.available()).")
+    variant: Literal["thesis", "corrected"] | None = Field(None, description="slnn / mlnn variant.")
+    label: str | None = Field(None, description="Name in the tables (default: the kind).")
+    overrides: dict[str, Any] = Field({}, description="Overrides of this controller only, e.g. controller.K.")
+
+    @field_validator("kind")
+    @classmethod
+    def _kind(cls, v):
+        if v not in KINDS:
+            raise ValueError(f"controller kind {v!r} does not exist (allowed: {', '.join(KINDS)})")
+        return v
+
+    @property
+    def name(self) -> str:
+        return self.label or self.kind
+
+
+class SweepDef(Config):
+    """A sweep file, validated."""
+
+    name: str = Field("sweep", description="Name of the sweep (default output folder sweep-NAME).")
+    description: str = Field("", description="Free text shown in the report.")
+    base: BaseSpec
+    controllers: list[ControllerSpec] = Field(min_length=1, description="Controllers to compare.")
+    variant: Literal["thesis", "corrected"] | None = Field(
+        None, description="Default variant of slnn / mlnn controllers given without one.")
+    samples: int = Field(ge=1, le=10_000_000, description="Number of samples.")
+    seed: int = Field(0, ge=0, description="Sweep seed; sample i draws from SeedSequence([seed, i]).")
+    chunk_size: int = Field(16, ge=1, description="Samples per chunk (one Parquet part file each).")
+    match_effort: float | None = Field(None, gt=0, description="Target RMS torque [N m] for effort matching.")
+    effort_rtol: float = Field(0.01, gt=0, lt=1, description="Relative tolerance of effort matching.")
+    params: list[sampling.Param] = Field([], description="Distributions over dotted scenario fields.")
+
+    @field_validator("controllers", mode="before")
+    @classmethod
+    def _plain_names(cls, v):
+        if isinstance(v, list):
+            return [{"kind": c} if isinstance(c, str) else c for c in v]
+        return v
+
+    @model_validator(mode="after")
+    def _labels(self):
+        names = [c.name for c in self.controllers]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"controller labels must be unique, {', '.join(dup)} repeats; give each a label")
+        return self
+
+
+def load(path: str | Path) -> tuple[SweepDef, Path]:
+    """Read and validate a sweep file; returns the definition and the file's folder."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(f"sweep file {str(path)!r} does not exist") from None
+    except UnicodeDecodeError:
+        raise ScenarioError(f"{path}: not a UTF-8 text (TOML) file") from None
+    except OSError as err:
+        raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    return from_dict(data, source=str(path)), path.resolve().parent
+
+
+def from_dict(data: dict, source: str = "sweep") -> SweepDef:
+    """Validate a sweep definition given as a dict."""
+    try:
+        return SweepDef.model_validate(data)
+    except ValidationError as err:
+        e = ScenarioError.from_validation(err)
+        raise ScenarioError(str(e).replace("invalid scenario:", f"invalid sweep file {source}:", 1),
+                            e.problems) from None
+
+
+# ---- plan: resolved bases, hash -----------------------------------------------------
+@dataclass(frozen=True)
+class Plan:
+    """A validated sweep ready to run: one base scenario per controller label."""
+
+    definition: SweepDef
+    bases: dict[str, Scenario]
+    effort: dict[str, dict]
+    digest: str
+
+    @property
+    def labels(self) -> list[str]:
+        return list(self.bases)
+
+    @property
+    def n_chunks(self) -> int:
+        return -(-self.definition.samples // self.definition.chunk_size)
+
+    def chunk_range(self, k: int) -> range:
+        cs = self.definition.chunk_size
+        return range(k * cs, min((k + 1) * cs, self.definition.samples))
+
+    def payload(self) -> dict:
+        """Everything a worker needs, as plain data (for any process or machine)."""
+        d = self.definition
+        return {"seed": d.seed, "chunk_size": d.chunk_size, "samples": d.samples,
+                "params": [p.model_dump(mode="json") for p in d.params],
+                "controllers": [{"label": c.name, "kind": c.kind, "variant": getattr(self.bases[c.name].controller, "variant", None)}
+                                for c in d.controllers],
+                "bases": {k: s.to_dict() for k, s in self.bases.items()}}
+
+
+def _base_scenario(d: SweepDef, folder: Path | None, c: ControllerSpec) -> Scenario:
+    variant = c.variant or (d.variant if c.kind in ("slnn", "mlnn") else None)
+    if variant is not None and c.kind not in ("slnn", "mlnn"):
+        raise ScenarioError(f"controller {c.name!r}: variant applies to slnn and mlnn only, not to {c.kind!r}")
+    if d.base.preset is not None:
+        s = preset(d.base.preset, controller=c.kind, variant=variant)
+    else:
+        f = Path(d.base.file)
+        if not f.is_absolute() and folder is not None:
+            f = folder / f
+        data = Scenario.from_toml(f).to_dict()
+        data["controller"] = {"kind": c.kind, **({"variant": variant} if variant else {})}
+        s = Scenario.from_dict(data)
+    return s.with_overrides(d.base.overrides).with_overrides(c.overrides)
+
+
+def _digest(d: SweepDef, bases: dict[str, Scenario]) -> str:
+    blob = json.dumps({"format": FORMAT, "version": __version__, "kernels": _source_hash(),
+                       "definition": d.model_dump(mode="json"),
+                       "bases": {k: s.to_dict() for k, s in bases.items()}}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def _prefix(err: ScenarioError, where: str) -> ScenarioError:
+    return ScenarioError(f"{where}: {err}", err.problems)
+
+
+def plan(d: SweepDef, folder: Path | None = None, match: bool = True) -> Plan:
+    """Resolve and check a sweep: base scenarios, parameter paths, every sample's scenario.
+
+    Every sample × controller scenario is built and validated here, so that a bad sweep
+    file fails before anything is written.  With ``match_effort`` (and ``match``) the
+    gains are scaled (this simulates the nominal scenarios).
+    """
+    bases: dict[str, Scenario] = {}
+    for c in d.controllers:
+        try:
+            bases[c.name] = _base_scenario(d, folder, c)
+            sampling.check(bases[c.name], d.params)
+        except ScenarioError as err:
+            raise _prefix(err, f"controller {c.name!r}") from None
+    for name, b in bases.items():
+        for i in range(d.samples):
+            try:
+                sampling.sample(b, d.params, d.seed, i)
+            except ScenarioError as err:
+                raise _prefix(err, f"sample {i} (controller {name!r}) is not a valid scenario; "
+                                   "narrow the distributions") from None
+    digest = _digest(d, bases)
+    effort: dict[str, dict] = {}
+    if d.match_effort is not None and match:
+        bases, effort = _match(d, bases)
+    return Plan(d, bases, effort, digest)
+
+
+def _match(d: SweepDef, bases: dict[str, Scenario]) -> tuple[dict[str, Scenario], dict[str, dict]]:
+    from .effort import match_effort
+
+    out, info = {}, {}
+    for name, b in bases.items():
+        try:
+            out[name], info[name] = match_effort(b, d.match_effort, rtol=d.effort_rtol)
+        except ScenarioError as err:
+            raise _prefix(err, f"match_effort, controller {name!r}") from None
+        info[name]["target_rms_tau"] = d.match_effort
+    return out, info
+
+
+# ---- one chunk (runs on any worker) -------------------------------------------------
+def _flat(prefix: str, value: Any) -> dict[str, Any]:
+    if isinstance(value, (list, tuple)):
+        return {f"{prefix}.{j}": v for j, v in enumerate(value)}
+    return {prefix: value}
+
+
+def _metric_columns(m: dict) -> dict[str, float]:
+    out = {}
+    for k, v in m.items():
+        if isinstance(v, bool):
+            continue
+        if isinstance(v, (int, float)):
+            out[k] = float(v)
+        elif k.endswith("_joint") and isinstance(v, list) and all(isinstance(x, (int, float)) for x in v):
+            out.update({f"{k}.{j}": float(x) for j, x in enumerate(v)})
+    return out
+
+
+def run_chunk(payload: dict, k: int) -> list[dict]:
+    """Rows of chunk ``k`` (samples ``k·chunk_size …``), one per sample × controller.
+
+    A pure function of ``payload`` and ``k``: the same rows on any worker, in any order.
+    """
+    params = _ADAPTER.validate_python(payload["params"])
+    bases = {name: Scenario.from_dict(b) for name, b in payload["bases"].items()}
+    cs = payload["chunk_size"]
+    indices = range(k * cs, min((k + 1) * cs, payload["samples"]))
+    scenarios, rows = [], []
+    for i in indices:
+        for c in payload["controllers"]:
+            base = bases[c["label"]]
+            over = sampling.overrides(base, params, payload["seed"], i)
+            scenarios.append(base.with_overrides(over))
+            inputs: dict[str, Any] = {}
+            for path, v in over.items():
+                inputs.update(_flat(f"in:{path}", v))
+            rows.append({"sample": i, "controller": c["label"], "kind": c["kind"], "variant": c["variant"] or "",
+                         **inputs})
+    for row, item in zip(rows, simulate_batch(scenarios)):
+        row["status"] = item.status
+        row["t_diverged"] = math.nan if item.t_diverged is None else float(item.t_diverged)
+        row["message"] = item.message or ""
+        row.update(_metric_columns(item.metrics))
+    return rows
+
+
+# ---- files ----------------------------------------------------------------------------
+def _atomic_write(path: Path, write: Callable[[Path], None]) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def part_path(out: Path, k: int) -> Path:
+    return Path(out) / PARTS / f"chunk-{k:06d}.parquet"
+
+
+def write_part(out: Path, k: int, rows: list[dict]) -> None:
+    """Write chunk ``k`` atomically (temporary file, then rename)."""
+    import pandas as pd
+
+    df = pd.DataFrame.from_records(rows)
+    _atomic_write(part_path(out, k), lambda p: df.to_parquet(p, index=False))
+
+
+def _manifest(p: Plan) -> dict:
+    return {"format": FORMAT, "digest": p.digest, "version": __version__, "kernels": _source_hash(),
+            "n_chunks": p.n_chunks, "definition": p.definition.model_dump(mode="json"),
+            "bases": {k: s.to_dict() for k, s in p.bases.items()}, "effort": p.effort}
+
+
+def _open_dir(p: Plan, out: Path) -> Plan:
+    """Create ``out`` for ``p``, or check that it holds the same sweep (then reuse its
+    resolved bases, so effort matching is not repeated)."""
+    mf = out / MANIFEST
+    if mf.exists():
+        old = json.loads(mf.read_text())
+        if old.get("digest") != p.digest:
+            raise ScenarioError(
+                f"{out} holds a different sweep (definition hash {old.get('digest')}, this sweep {p.digest}"
+                + ("" if old.get("kernels") == _source_hash() else ", computed by other kernel sources")
+                + "); give another --out or remove that folder")
+        bases = {k: Scenario.from_dict(old["bases"][k]) for k in p.labels}
+        return Plan(p.definition, bases, old.get("effort", {}), p.digest)
+    if out.exists() and any(out.iterdir()):
+        raise ScenarioError(f"{out} exists, is not empty and holds no sweep ({MANIFEST} missing); "
+                            "give another --out")
+    if p.definition.match_effort is not None and not p.effort:
+        bases, effort = _match(p.definition, p.bases)
+        p = Plan(p.definition, bases, effort, p.digest)
+    (out / PARTS).mkdir(parents=True, exist_ok=True)
+    _atomic_write(mf, lambda f: f.write_text(json.dumps(_manifest(p), indent=1, sort_keys=True)))
+    return p
+
+
+def finished_chunks(out: Path, n_chunks: int) -> set[int]:
+    """Chunks whose part file exists (temporary files of killed runs are ignored)."""
+    return {k for k in range(n_chunks) if part_path(out, k).exists()}
+
+
+def load_plan(out: str | Path) -> Plan:
+    """The plan stored in a sweep folder."""
+    mf = Path(out) / MANIFEST
+    if not mf.exists():
+        raise ScenarioError(f"{out} is not a sweep folder ({MANIFEST} missing)")
+    m = json.loads(mf.read_text())
+    d = from_dict(m["definition"], source=str(mf))
+    bases = {c.name: Scenario.from_dict(m["bases"][c.name]) for c in d.controllers}
+    return Plan(d, bases, m.get("effort", {}), m["digest"])
+
+
+# ---- the table ------------------------------------------------------------------------
+def _input_dtype(p) -> str:
+    if isinstance(p, (sampling.Uniform, sampling.Normal, sampling.LogUniform)) or p.mode == "scale":
+        return "float64"
+    if isinstance(p, sampling.Integers):
+        return "int64"
+    vals = [x for v in p.values for x in (v if isinstance(v, list) else [v])]
+    if all(isinstance(x, bool) for x in vals):
+        return "bool"
+    if all(isinstance(x, int) and not isinstance(x, bool) for x in vals):
+        return "int64"
+    if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
+        return "float64"
+    return "str"
+
+
+def assemble_table(p: Plan, out: Path):
+    """All part files as one table, with fixed dtypes and a deterministic row order
+    (sample, then controller in the order of the sweep file)."""
+    import pandas as pd
+
+    parts = [pd.read_parquet(part_path(out, k)) for k in range(p.n_chunks)]
+    df = pd.concat(parts, ignore_index=True, sort=False)
+    order = {name: j for j, name in enumerate(p.labels)}
+    df = df.sort_values(["sample", "controller"], key=lambda s: s.map(order) if s.name == "controller" else s,
+                        kind="stable").reset_index(drop=True)
+    by_param = {f"in:{q.path}": q for q in p.definition.params}
+    inputs = [c for q in p.definition.params for c in df.columns
+              if c == f"in:{q.path}" or c.startswith(f"in:{q.path}.")]
+    metrics = sorted(c for c in df.columns if c not in _FIXED and not c.startswith("in:"))
+    df = df[list(_FIXED) + inputs + metrics]
+    df["sample"] = df["sample"].astype("int64")
+    for c in ("controller", "kind", "variant", "status", "message"):
+        df[c] = df[c].astype(str)
+    for c in inputs:
+        dt = _input_dtype(by_param[c.rsplit(".", 1)[0] if c not in by_param else c])
+        df[c] = df[c].astype(str) if dt == "str" else df[c].astype(dt)
+    for c in metrics + ["t_diverged"]:
+        df[c] = df[c].astype("float64")
+    return df
+
+
+def write_table(df, path: Path) -> None:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.Table.from_pandas(df, preserve_index=False)
+    _atomic_write(Path(path), lambda f: pq.write_table(table, f))
+
+
+# ---- execution ----------------------------------------------------------------------
+def _local(payload: dict, todo: list[int], workers: int, done: Callable[[int, list[dict]], None]) -> None:
+    if workers <= 1:
+        for k in todo:
+            done(k, run_chunk(payload, k))
+        return
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+        futs = {pool.submit(run_chunk, payload, k): k for k in todo}
+        for f in as_completed(futs):
+            done(futs[f], f.result())
+
+
+def _dask(payload: dict, todo: list[int], scheduler: str, workers: int | None, digest: str,
+          done: Callable[[int, list[dict]], None]) -> None:
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler == "local" or scheduler.startswith("local:"):
+        n = scheduler.partition(":")[2]
+        if n and not (n.isdigit() and int(n) >= 1):
+            raise ScenarioError(f"--scheduler {scheduler!r}: expected local:N with N >= 1 workers")
+        n_workers = int(n) if n else (workers or os.cpu_count() or 1)
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               host="127.0.0.1", dashboard_address=None)
+        client = Client(cluster)
+    elif scheduler.startswith("tcp://"):
+        client = Client(scheduler, timeout="30s")
+    else:
+        raise ScenarioError(f"--scheduler {scheduler!r}: expected tcp://HOST:PORT or local:N")
+    try:
+        futs = {client.submit(run_chunk, payload, k, key=f"neuroadapt-sweep-{digest}-{k}", retries=3): k
+                for k in todo}
+        for f in as_completed(futs):
+            done(futs[f], f.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _progress(total: int, completed: int, enabled: bool):
+    from rich.console import Console
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
+    from rich.text import Text
+
+    class Rate(ProgressColumn):
+        def render(self, task):
+            return Text("–" if task.speed is None else f"{task.speed:.2f} samples/s")
+
+    return Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("samples"),
+                    Rate(), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
+                    console=Console(stderr=True), disable=not enabled)
+
+
+def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str | None = None,
+        workers: int | None = None, progress: bool = True, report: bool = True) -> Path:
+    """Run (or resume) a sweep into ``out`` and write its outputs.
+
+    Parameters
+    ----------
+    d : SweepDef
+        The sweep (:func:`load`).
+    out : path
+        Output folder; a rerun on the same folder skips finished chunks.
+    folder : Path, optional
+        Folder that a relative ``base.file`` is relative to.
+    scheduler : str, optional
+        None: this machine, through :func:`neuroadapt.simulate_batch` (``workers`` > 1:
+        that many processes); ``"tcp://HOST:PORT"``: an existing Dask cluster;
+        ``"local:N"``: a Dask ``LocalCluster`` of N worker processes on loopback.
+    workers : int, optional
+        Local processes (no scheduler), or LocalCluster workers for ``"local"``.
+    progress : bool
+        Show a progress bar (samples done, rate, ETA) on stderr.
+    report : bool
+        Write summary, figures and the HTML report besides ``samples.parquet``.
+    """
+    if workers is not None and workers < 1:
+        raise ScenarioError(f"--workers {workers}: must be >= 1")
+    if scheduler is not None and not (scheduler == "local" or scheduler.startswith(("local:", "tcp://"))):
+        raise ScenarioError(f"--scheduler {scheduler!r}: expected tcp://HOST:PORT or local:N")
+    out = Path(out)
+    p = plan(d, folder, match=False)
+    p = _open_dir(p, out)
+    finished = finished_chunks(out, p.n_chunks)
+    todo = [k for k in range(p.n_chunks) if k not in finished]
+    done_samples = sum(len(p.chunk_range(k)) for k in finished)
+    payload = p.payload()
+    with _progress(d.samples, done_samples, progress) as bar:
+        task = bar.add_task("sweep", total=d.samples, completed=done_samples)
+
+        def done(k: int, rows: list[dict]) -> None:
+            write_part(out, k, rows)
+            bar.advance(task, len(p.chunk_range(k)))
+
+        if todo:
+            if scheduler is None:
+                _local(payload, todo, workers or 1, done)
+            else:
+                _dask(payload, todo, scheduler, workers, p.digest, done)
+    df = assemble_table(p, out)
+    write_table(df, out / SAMPLES)
+    if report:
+        from .sweep_report import write_outputs
+
+        write_outputs(p, df, out)
+    return out
+
+
+# ---- replay -----------------------------------------------------------------------------
+def sample_scenario(p: Plan, index: int, label: str) -> Scenario:
+    """The scenario of sample ``index`` for controller ``label``."""
+    if not 0 <= index < p.definition.samples:
+        raise ScenarioError(f"sample {index} does not exist (allowed: 0 … {p.definition.samples - 1})")
+    if label not in p.bases:
+        raise ScenarioError(f"controller {label!r} is not in this sweep (allowed: {', '.join(p.bases)})")
+    return sampling.sample(p.bases[label], p.definition.params, p.definition.seed, index)
+
+
+def replay(out: str | Path, index: int, label: str | None = None) -> list[dict]:
+    """Re-simulate sample ``index`` alone (every controller, or ``label``) and compare
+    with its stored rows.
+
+    Returns one dict per controller: ``controller``, ``scenario``, ``result`` (the
+    :class:`~neuroadapt.Result` or None if it diverged), ``status``, ``t_diverged``,
+    ``replayed`` (metric columns), ``stored`` (the row, or None if its chunk is not
+    finished) and ``identical`` (every stored metric equal to the bit).
+    """
+    import pandas as pd
+
+    p = load_plan(out)
+    labels = [label] if label is not None else p.labels
+    scen = {lb: sample_scenario(p, index, lb) for lb in labels}
+    k = index // p.definition.chunk_size
+    part = part_path(Path(out), k)
+    stored = pd.read_parquet(part) if part.exists() else None
+    res = []
+    for lb in labels:
+        try:
+            r = simulate(scen[lb])
+            status, t_div, cols = "ok", math.nan, _metric_columns(r.metrics)
+        except SimulationDiverged as err:
+            r, status, t_div, cols = None, "diverged", err.t, {}
+        row = None
+        if stored is not None:
+            sel = stored[(stored["sample"] == index) & (stored["controller"] == lb)]
+            row = sel.iloc[0].to_dict() if len(sel) else None
+        identical = None
+        if row is not None:
+            same_t = (math.isnan(t_div) and math.isnan(row["t_diverged"])) or t_div == row["t_diverged"]
+            keys = [c for c in row if c not in _FIXED and not c.startswith("in:")
+                    and not (isinstance(row[c], float) and math.isnan(row[c]))]
+            identical = (row["status"] == status and same_t and set(keys) == set(cols)
+                         and all(np.float64(row[c]) == np.float64(cols[c]) for c in keys))
+        res.append({"controller": lb, "scenario": scen[lb], "result": r, "status": status, "t_diverged": t_div,
+                    "replayed": cols, "stored": row, "identical": identical})
+    return res

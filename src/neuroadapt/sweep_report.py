@@ -1,0 +1,275 @@
+"""Outputs of a sweep: summary statistics, figures and a self-contained HTML section.
+
+Per controller and metric, over the samples that did not diverge: mean, standard
+deviation, median, the 5 % and 95 % quantiles (linear interpolation, numpy's default),
+the worst case (the largest value: every summarised metric is "lower is better"), and
+the divergence rate (diverged samples / all samples).
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import io
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+#: Metrics summarised (those present in the table).
+SUMMARY_METRICS = ("ise", "iae", "itae", "raw_ise", "raw_itae", "rms_e", "max_e", "rms_tau", "max_tau",
+                   "int_tau2", "tv_u", "rms_est_error")
+_STATS = ("n", "n_ok", "divergence_rate", "mean", "std", "median", "q05", "q95", "worst")
+
+
+def summary(df, labels: list[str]):
+    """Long table: one row per controller × metric with the statistics above."""
+    import pandas as pd
+
+    rows = []
+    for lb in labels:
+        sub = df[df["controller"] == lb]
+        ok = sub[sub["status"] == "ok"]
+        for m in SUMMARY_METRICS:
+            if m not in df.columns or (len(ok) and ok[m].isna().all()):
+                continue
+            v = ok[m].to_numpy(dtype=float) if m in ok else np.zeros(0)
+            v = v[~np.isnan(v)]
+            stats = {"n": len(sub), "n_ok": len(ok), "divergence_rate": 1.0 - len(ok) / len(sub) if len(sub) else math.nan}
+            if v.size:
+                q05, med, q95 = np.quantile(v, [0.05, 0.5, 0.95])
+                stats.update(mean=v.mean(), std=v.std(ddof=1) if v.size > 1 else 0.0, median=med,
+                             q05=q05, q95=q95, worst=v.max())
+            else:
+                stats.update({k: math.nan for k in _STATS[3:]})
+            rows.append({"controller": lb, "metric": m, **stats})
+    return pd.DataFrame(rows, columns=["controller", "metric", *_STATS])
+
+
+def _fmt(x) -> str:
+    if isinstance(x, (int, np.integer)):
+        return str(int(x))
+    if isinstance(x, float) and math.isnan(x):
+        return "–"
+    if isinstance(x, float):
+        return f"{x:.4g}"
+    return str(x)
+
+
+def markdown_table(df) -> str:
+    """A GitHub-flavoured Markdown table of a DataFrame."""
+    head = "| " + " | ".join(df.columns) + " |"
+    sep = "|" + "|".join("---" for _ in df.columns) + "|"
+    body = ["| " + " | ".join(_fmt(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join([head, sep, *body])
+
+
+def gains_statement(plan) -> str:
+    """Plain statement of the feedback gains on r of the compared controllers (SPEC §7)."""
+    parts = []
+    for lb, s in plan.bases.items():
+        c = s.controller
+        if c.kind == "mlnn":
+            lo = c.K + c.c_v * c.v_bar ** 2 + c.c_w * c.w_bar ** 2
+            parts.append(f"{lb}: K = {c.K:g} plus the robust terms c_v (v̄ + ‖V̂‖)² + c_w (w̄ + ‖Ŵ‖)², an "
+                         f"effective gain on r of at least K + c_v v̄² + c_w w̄² = {lo:g} (and −e)")
+        elif c.kind == "pid":
+            parts.append(f"{lb}: Kp = {c.kp}, Ki = {c.ki}, Kd = {c.kd} on −e")
+        elif hasattr(c, "K"):
+            parts.append(f"{lb}: K = {c.K} on r")
+    text = ("The thesis compares controllers at unequal gains: with its gains the multilayer NN's robust "
+            "terms give an effective feedback gain on r of at least 70, against K = 5 for the adaptive and "
+            "single-layer NN controllers (SPEC §7). A lower error at a higher gain is not a like-for-like win; "
+            "read error beside effort (the Pareto plot), or set match_effort. Gains in this sweep: "
+            + "; ".join(parts) + ".")
+    eff = getattr(plan, "effort", None)
+    if eff:
+        text += (" Effort matched: every controller's feedback gains were scaled so that its RMS torque on the "
+                 "nominal scenario is " + ", ".join(f"{lb} ×{e['scale']:.4g} → {e['rms_tau']:.4g} N m"
+                                                      for lb, e in eff.items())
+                 + f" (target {next(iter(eff.values()))['target_rms_tau']:g} N m).")
+    return text
+
+
+# ---- figures --------------------------------------------------------------------------
+def _ok(df):
+    return df[df["status"] == "ok"]
+
+
+def fig_box(df, labels):
+    import matplotlib.pyplot as plt
+
+    ok = _ok(df)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
+    for ax, m in zip(axes, ("ise", "itae")):
+        data = [ok.loc[ok["controller"] == lb, m].to_numpy() for lb in labels]
+        keep = [(lb, d) for lb, d in zip(labels, data) if d.size]
+        if keep:
+            ax.violinplot([d for _, d in keep], showextrema=False)
+            ax.boxplot([d for _, d in keep], widths=0.15)
+            ax.set_xticks(range(1, len(keep) + 1), [lb for lb, _ in keep])
+            if min(d.min() for _, d in keep) > 0:
+                ax.set_yscale("log")
+        ax.set_title(f"{m.upper()} over the samples (not diverged)")
+        ax.set_ylabel(m)
+    return fig
+
+
+def fig_vs_fields(df, labels, metric="ise"):
+    import matplotlib.pyplot as plt
+
+    fields = [c for c in df.columns if c.startswith("in:")
+              and np.issubdtype(df[c].dtype, np.number) and df[c].nunique() > 1]
+    n = max(1, len(fields))
+    cols = min(3, n)
+    rows = -(-n // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows), layout="constrained", squeeze=False)
+    ok = _ok(df)
+    for ax, f in zip(axes.flat, fields):
+        for lb in labels:
+            sub = ok[ok["controller"] == lb]
+            ax.scatter(sub[f], sub[metric], s=10, label=lb, alpha=0.7)
+        ax.set_xlabel(f[3:])
+        ax.set_ylabel(metric)
+        if len(ok) and (ok[metric] > 0).all():
+            ax.set_yscale("log")
+    for ax in list(axes.flat)[len(fields):]:
+        ax.axis("off")
+    if not fields:
+        axes.flat[0].text(0.5, 0.5, "no numeric swept field", ha="center", va="center")
+    axes.flat[0].legend(fontsize=7)
+    return fig
+
+
+def fig_effort_scatter(df, labels):
+    import matplotlib.pyplot as plt
+
+    ok = _ok(df)
+    fig, ax = plt.subplots(figsize=(6, 4.5), layout="constrained")
+    for lb in labels:
+        sub = ok[ok["controller"] == lb]
+        ax.scatter(sub["rms_tau"], sub["ise"], s=12, alpha=0.7, label=lb)
+    ax.set_xlabel("RMS torque [N m]")
+    ax.set_ylabel("ISE")
+    if len(ok) and (ok["ise"] > 0).all():
+        ax.set_yscale("log")
+    ax.set_title("Error against effort, every sample")
+    ax.legend()
+    return fig
+
+
+def pareto_front(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Indices of the points not dominated in (x, y), both minimised, by increasing x."""
+    order = np.lexsort((y, x))
+    front, best = [], math.inf
+    for i in order:
+        if y[i] < best:
+            front.append(i)
+            best = y[i]
+    return np.array(front, dtype=int)
+
+
+def fig_pareto(df, labels, target=None):
+    import matplotlib.pyplot as plt
+
+    ok = _ok(df)
+    fig, ax = plt.subplots(figsize=(6, 4.5), layout="constrained")
+    med = []
+    for lb in labels:
+        sub = ok[ok["controller"] == lb]
+        if not len(sub):
+            continue
+        x, y = sub["rms_tau"].to_numpy(), sub["ise"].to_numpy()
+        mx, my = np.median(x), np.median(y)
+        xe = [[mx - np.quantile(x, 0.05)], [np.quantile(x, 0.95) - mx]]
+        ye = [[my - np.quantile(y, 0.05)], [np.quantile(y, 0.95) - my]]
+        ax.errorbar([mx], [my], xerr=xe, yerr=ye, fmt="o", capsize=3, label=lb)
+        med.append((lb, mx, my))
+    if med:
+        xs, ys = np.array([m[1] for m in med]), np.array([m[2] for m in med])
+        f = pareto_front(xs, ys)
+        ax.plot(xs[f], ys[f], "k--", lw=1, label="Pareto front (medians)")
+    if target is not None:
+        ax.axvline(target, color="grey", lw=0.8, ls=":", label=f"matched RMS τ = {target:g}")
+    ax.set_xlabel("RMS torque [N m] (median, 5–95 %)")
+    ax.set_ylabel("ISE (median, 5–95 %)")
+    if len(ok) and (ok["ise"] > 0).all():
+        ax.set_yscale("log")
+    ax.set_title("Error–effort Pareto plot")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def _save(fig, path: Path) -> bytes:
+    import matplotlib.pyplot as plt
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    plt.close(fig)
+    data = buf.getvalue()
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+    return data
+
+
+def html_section(plan, summ, images: dict[str, bytes]) -> str:
+    """The sweep's section of an HTML report (figures embedded as data URIs)."""
+    d = plan.definition
+    dists = "".join(f"<li><code>{html.escape(p.path)}</code>: {html.escape(p.kind)} "
+                    f"{html.escape(str({k: v for k, v in p.model_dump().items() if k not in ('path', 'kind')}))}</li>"
+                    for p in d.params)
+    main = summ[summ["metric"].isin(["ise", "itae", "rms_tau"])]
+    tbl = main.to_html(index=False, float_format=lambda x: f"{x:.4g}", border=0, classes="summary")
+    figs = "".join(f'<figure><img alt="{html.escape(k)}" src="data:image/png;base64,'
+                   f'{base64.b64encode(v).decode()}"><figcaption>{html.escape(k)}</figcaption></figure>'
+                   for k, v in images.items())
+    return (f"<section><h2>Robustness sweep: {html.escape(d.name)}</h2>"
+            f"<p>{html.escape(d.description)}</p>"
+            f"<p>{d.samples} samples × {len(plan.bases)} controllers, seed {d.seed} "
+            f"(sample i draws from SeedSequence([{d.seed}, i])), definition hash <code>{plan.digest}</code>.</p>"
+            f"<ul>{dists}</ul><p><strong>Unequal gains.</strong> {html.escape(gains_statement(plan))}</p>"
+            f"{tbl}{figs}</section>")
+
+
+_CSS = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
+        "table.summary{border-collapse:collapse;font-size:0.85em}"
+        "table.summary td,table.summary th{padding:2px 8px;border-bottom:1px solid #ddd;text-align:right}"
+        "img{max-width:100%}figure{margin:1em 0}")
+
+
+def write_outputs(plan, df, out: Path) -> dict[str, Path]:
+    """Write ``summary.csv``, ``summary.md``, the figures and ``report.html`` into ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    out = Path(out)
+    labels = plan.labels
+    summ = summary(df, labels)
+    paths = {"summary.csv": out / "summary.csv", "summary.md": out / "summary.md", "report.html": out / "report.html"}
+    _write_text(paths["summary.csv"], summ.to_csv(index=False, float_format="%.10g"))
+    md = (f"# Sweep {plan.definition.name}\n\n{plan.definition.samples} samples × {len(labels)} controllers, "
+          f"definition hash `{plan.digest}`. Statistics over the samples that did not diverge; "
+          "`worst` is the largest value.\n\n" + gains_statement(plan) + "\n\n" + markdown_table(summ) + "\n")
+    _write_text(paths["summary.md"], md)
+    figdir = out / "figures"
+    figdir.mkdir(exist_ok=True)
+    target = plan.definition.match_effort if plan.effort else None
+    images = {}
+    for name, fig in (("box_ise_itae.png", fig_box(df, labels)), ("ise_vs_fields.png", fig_vs_fields(df, labels)),
+                      ("itae_vs_fields.png", fig_vs_fields(df, labels, "itae")),
+                      ("ise_vs_rms_tau.png", fig_effort_scatter(df, labels)),
+                      ("pareto.png", fig_pareto(df, labels, target))):
+        paths[name] = figdir / name
+        images[name] = _save(fig, paths[name])
+    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Sweep {html.escape(plan.definition.name)}"
+            f"</title><style>{_CSS}</style></head><body>{html_section(plan, summ, images)}</body></html>")
+    _write_text(paths["report.html"], page)
+    return paths
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    tmp.write_text(text)
+    os.replace(tmp, path)
