@@ -120,7 +120,7 @@ def smooth_deadzone(u, d_plus, d_minus, epsilon):
     .. math:: D_\varepsilon(u) = \varepsilon \ln\bigl(1 + e^{(u - d^+)/\varepsilon}\bigr)
               - \varepsilon \ln\bigl(1 + e^{(d^- - u)/\varepsilon}\bigr)
 
-    with :math:`|D_\varepsilon(u) - D(u)| \le \varepsilon \ln 2`, equality at the break
+    with :math:`|D_\varepsilon(u) - D(u)| \le \varepsilon \ln 2`, approached at the break
     points; :math:`D_\varepsilon \to D` as :math:`\varepsilon \to 0`.
     """
     u = np.asarray(u, dtype=float)

@@ -132,7 +132,7 @@ def smooth_deadzone(u, d_plus, d_minus, eps):
 
     D_ε(u) = ε ln(1 + e^{(u − d⁺)/ε}) − ε ln(1 + e^{(d⁻ − u)/ε}),
 
-    strictly increasing, C^∞, and |D_ε(u) − D(u)| ≤ ε ln 2 (equality at u = d⁺, d⁻).
+    strictly increasing, C^∞, and |D_ε(u) − D(u)| ≤ ε ln 2 (approached at u = d⁺, d⁻).
     """
     a = (u - d_plus) / eps
     b = (d_minus - u) / eps
