@@ -122,3 +122,10 @@ def measure(sp, hs, s, q, qd, qm, qdm):
     for j in range(n):
         qm[j] = hs[src + j]
         qdm[j] = hs[src + n + j]
+
+
+@njit(cache=True)
+def drive(sp, hs, q_seq, qd_seq, qm_seq, qdm_seq):
+    """Read the sensors at every row (sample) of the true signals; for tests."""
+    for s in range(q_seq.shape[0]):
+        measure(sp, hs, s, q_seq[s], qd_seq[s], qm_seq[s], qdm_seq[s])
