@@ -1,0 +1,645 @@
+"""Automatic gain tuning with Optuna: a tune file, its objective, and a resumable study.
+
+A *tune file* (TOML) names a base scenario, the gains to tune with their ranges, the
+objective, the constraints, an optional Monte Carlo set and the study settings::
+
+    [base]
+    scenario = "thesis-1link"          # a preset, or a scenario TOML (relative to this file)
+    controller = "pid"
+    set = { "controller.kp" = [0.3] }  # dotted-path overrides of the base scenario
+
+    [[gain]]
+    path = "controller.kp"             # a controller field
+    low = 0.1
+    high = 200.0
+    scale = "log"                      # "log" or "linear"
+    vector = "each"                    # vector fields: "each" entry its own parameter, or "together"
+
+    [objective]
+    error = "ise"                      # ise | iae | itae
+    effort = "int_tau2"                # none | int_tau2 | rms_tau
+    effort_weight = 0.01
+    robust = "mean_std"                # none | mean_std | quantile (over the Monte Carlo set)
+    lam = 1.0                          # λ in mean + λ·std
+    quantile = 0.9
+
+    [constraints]
+    max_tau = 50.0                     # actuator limit on max_t |τ| [N m]
+    max_rms_tau = 5.0                  # effort budget on the RMS torque [N m]
+
+    [monte_carlo]
+    samples = 8                        # tuning set: sample(base, param, seed, i), i < samples
+    seed = 1
+    holdout_samples = 16               # held-out set for the before/after table
+    holdout_seed = 2
+    [[monte_carlo.param]]              # neuroadapt.sampling parameters
+    path = "actuator.deadzone.d_plus"
+    kind = "uniform"
+    low = 0.3
+    high = 0.4
+
+    [study]
+    name = "pid-1link"
+    sampler = "cmaes"                  # cmaes | tpe
+    seed = 0
+    trials = 30
+    pruner = "none"                    # none | median (robust objectives only)
+
+The objective of one scenario ``s`` with metrics ``m(s)`` is
+
+.. math:: J(s) = m_\\mathrm{err}(s) + w \\, m_\\mathrm{eff}(s),
+
+with :math:`m_\\mathrm{err}` one of ISE = ∫‖e‖² dt, IAE = ∫Σ|e_j| dt, ITAE = ∫t Σ|e_j| dt and
+:math:`m_\\mathrm{eff}` either ∫‖τ‖² dt or RMS τ.  ``robust = "none"`` tunes on
+:math:`J(s_0)` of the nominal scenario; ``"mean_std"`` on
+:math:`\\bar J + λ σ_J` and ``"quantile"`` on the q-quantile of :math:`J(s_i)` over the
+Monte Carlo tuning set (population standard deviation, numpy's linear quantile).
+A trial whose run diverges, or breaks a constraint in the nominal run or in any Monte
+Carlo sample, is recorded as FAIL with the reason in its user attribute ``failure``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import tomllib
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Any, Callable, Literal
+
+import numpy as np
+from pydantic import Field, ValidationError, model_validator
+
+from . import sampling
+from ._config import Config
+from .errors import ScenarioError
+from .scenario import PRESETS, Scenario, preset
+from .simulate import BatchItem, simulate_batch
+
+ERRORS = ("ise", "iae", "itae")
+EFFORTS = ("none", "int_tau2", "rms_tau")
+#: Trial user attribute holding why a trial failed.
+FAILURE = "failure"
+
+
+class TuneFileError(ScenarioError):
+    """A tune file is invalid; the message names the field, the value and what is allowed."""
+
+
+# ---- the tune file ---------------------------------------------------------------------
+class Base(Config):
+    scenario: str = Field(description="A preset name or a scenario TOML path (relative to the tune file).")
+    controller: str | None = Field(None, description="Controller kind (default: the scenario's).")
+    variant: Literal["thesis", "corrected"] | None = Field(None, description="slnn / mlnn variant.")
+    set: dict[str, Any] = Field({}, description="Dotted-path overrides of the base scenario.")
+
+
+class Gain(Config):
+    path: str = Field(description="Dotted controller field, e.g. controller.kp or controller.K.")
+    low: float = Field(description="Lower end of the range.")
+    high: float = Field(description="Upper end of the range.")
+    scale: Literal["log", "linear"] = Field("log", description="Sample on a log or a linear scale.")
+    vector: Literal["each", "together"] = Field(
+        "each", description="Vector fields: one parameter per entry, or one for all entries.")
+
+    @model_validator(mode="after")
+    def _range(self):
+        if self.low == self.high:
+            raise ValueError(f"gain {self.path!r}: empty range low = high = {self.low:g}; need low < high")
+        if self.low > self.high:
+            raise ValueError(f"gain {self.path!r}: low = {self.low:g} > high = {self.high:g}; need low < high")
+        if self.scale == "log" and self.low <= 0:
+            raise ValueError(f"gain {self.path!r}: scale 'log' needs low > 0, got low = {self.low:g}")
+        return self
+
+
+class Objective(Config):
+    error: Literal["ise", "iae", "itae"] = Field("ise", description="Error integral.")
+    effort: Literal["none", "int_tau2", "rms_tau"] = Field("none", description="Effort term.")
+    effort_weight: float = Field(0.0, ge=0, description="Weight w of the effort term.")
+    robust: Literal["none", "mean_std", "quantile"] = Field("none", description="Aggregate over the Monte Carlo set.")
+    lam: float = Field(1.0, ge=0, description="λ of mean + λ·std.")
+    quantile: float = Field(0.9, ge=0, le=1, description="q of the quantile form.")
+
+
+class Constraints(Config):
+    max_tau: float | None = Field(None, gt=0, description="Upper limit of max_t |τ_j(t)| [N m].")
+    max_rms_tau: float | None = Field(None, gt=0, description="Upper limit of the RMS torque [N m].")
+
+
+class MonteCarlo(Config):
+    samples: Annotated[int, Field(ge=1, le=10_000)] = Field(8, description="Size of the tuning set.")
+    seed: Annotated[int, Field(ge=0)] = Field(1, description="Seed of the tuning set.")
+    holdout_samples: Annotated[int, Field(ge=1, le=10_000)] = Field(16, description="Size of the held-out set.")
+    holdout_seed: Annotated[int, Field(ge=0)] = Field(2, description="Seed of the held-out set (≠ seed).")
+    param: list[sampling.Param] = Field(min_length=1, description="neuroadapt.sampling parameters.")
+
+    @model_validator(mode="after")
+    def _seeds(self):
+        if self.holdout_seed == self.seed:
+            raise ValueError(f"holdout_seed = {self.holdout_seed} equals seed; the held-out set must "
+                             "be drawn with a different seed from the tuning set")
+        return self
+
+
+class Study(Config):
+    name: str | None = Field(None, description="Study name (default: the tune file's stem).")
+    sampler: Literal["cmaes", "tpe"] = Field("cmaes", description="Optuna sampler.")
+    seed: Annotated[int, Field(ge=0)] = Field(0, description="Sampler seed.")
+    trials: Annotated[int, Field(ge=1)] = Field(30, description="Finished trials the study should reach.")
+    pruner: Literal["none", "median"] = Field("none", description="MedianPruner or none.")
+
+
+class TuneSpec(Config):
+    """A validated tune file."""
+
+    base: Base
+    gain: list[Gain] = Field(min_length=1, description="The gains to tune.")
+    objective: Objective = Field(default_factory=Objective)
+    constraints: Constraints = Field(default_factory=Constraints)
+    monte_carlo: MonteCarlo | None = None
+    study: Study = Field(default_factory=Study)
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.objective.robust != "none" and self.monte_carlo is None:
+            raise ValueError(f"objective.robust = {self.objective.robust!r} needs a [monte_carlo] section")
+        if self.study.pruner == "median" and self.objective.robust == "none":
+            raise ValueError("study.pruner = 'median' needs a robust objective (intermediate values "
+                             "are reported per Monte Carlo sample); use pruner = 'none'")
+        if self.objective.effort == "none" and self.objective.effort_weight != 0:
+            raise ValueError(f"objective.effort_weight = {self.objective.effort_weight:g} but effort = 'none'; "
+                             "choose effort = 'int_tau2' or 'rms_tau'")
+        paths = [g.path for g in self.gain]
+        dup = sorted({p for p in paths if paths.count(p) > 1})
+        if dup:
+            raise ValueError(f"gain {dup[0]!r} is listed more than once")
+        return self
+
+
+def _error(err: ValidationError, source: str) -> TuneFileError:
+    lines = []
+    for e in err.errors(include_url=False):
+        loc = ".".join(str(p) for p in e["loc"]) or "(tune file)"
+        shown = repr(e.get("input"))
+        shown = shown if len(shown) <= 80 else shown[:77] + "..."
+        lines.append(f"field '{loc}': {e['msg']} (got {shown})")
+    return TuneFileError(f"invalid tune file {source}:\n  " + "\n  ".join(lines))
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """A tune file resolved: the spec, its base scenario and the search space."""
+
+    spec: TuneSpec
+    base: Scenario
+    params: tuple["SearchParam", ...]
+    name: str
+    source: str
+
+    @property
+    def study_name(self) -> str:
+        return self.spec.study.name or self.name
+
+
+@dataclass(frozen=True)
+class SearchParam:
+    """One optuna parameter: its name, the field it sets (and the entry, or all), range."""
+
+    name: str
+    path: str
+    index: int | None  # entry of a vector field; None: a scalar, or all entries together
+    length: int | None  # length of the vector field (None for scalars)
+    low: float
+    high: float
+    log: bool
+
+
+def from_dict(data: dict, source: str = "(dict)", root: Path | None = None, name: str = "tune") -> Tuning:
+    """Validate a tune-file dictionary and resolve its base scenario and search space."""
+    try:
+        spec = TuneSpec.model_validate(data)
+    except ValidationError as err:
+        raise _error(err, source) from None
+    base = _base_scenario(spec.base, source, root)
+    params = _search_space(spec, base, source)
+    if spec.monte_carlo is not None:
+        try:
+            sampling.check(base, list(spec.monte_carlo.param))
+        except ScenarioError as err:
+            raise TuneFileError(f"invalid tune file {source}: monte_carlo.param: {err}") from None
+    return Tuning(spec, base, params, name, source)
+
+
+def load(path: str | Path) -> Tuning:
+    """Read and validate a tune file (TOML).  Raises :class:`TuneFileError`."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise TuneFileError(f"tune file {str(path)!r} does not exist") from None
+    except UnicodeDecodeError:
+        raise TuneFileError(f"tune file {path}: not a UTF-8 text (TOML) file") from None
+    except OSError as err:
+        raise TuneFileError(f"tune file {path}: cannot read: {err.strerror}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise TuneFileError(f"tune file {path}: not valid TOML: {err}") from None
+    return from_dict(data, str(path), path.parent, path.stem)
+
+
+def _base_scenario(b: Base, source: str, root: Path | None) -> Scenario:
+    try:
+        if b.scenario in PRESETS:
+            s = preset(b.scenario, controller=b.controller, variant=b.variant)
+        else:
+            p = Path(b.scenario)
+            if not p.is_absolute() and root is not None:
+                p = root / p
+            if not p.exists():
+                raise ScenarioError(f"base.scenario = {b.scenario!r} is neither a preset "
+                                    f"({', '.join(PRESETS)}) nor an existing file")
+            s = Scenario.from_toml(p)
+            over: dict[str, Any] = {}
+            if b.controller is not None and b.controller != s.controller.kind:
+                over["controller.kind"] = b.controller
+            if b.variant is not None:
+                over["controller.variant"] = b.variant
+            s = s.with_overrides(over)
+        return s.with_overrides(b.set)
+    except ScenarioError as err:
+        raise TuneFileError(f"invalid tune file {source}: base scenario: {err}") from None
+
+
+def _search_space(spec: TuneSpec, base: Scenario, source: str) -> tuple[SearchParam, ...]:
+    c = base.controller
+    fields = type(c).model_fields
+    out = []
+    for i, g in enumerate(spec.gain):
+        where = f"invalid tune file {source}: field 'gain.{i}.path'"
+        head, _, field = g.path.partition(".")
+        if head != "controller" or field not in fields or field in ("kind", "variant"):
+            numeric = [f for f, info in fields.items() if _numeric(getattr(c, f))]
+            raise TuneFileError(f"{where}: {g.path!r} is not a gain of controller {c.kind!r} "
+                                f"(allowed: {', '.join('controller.' + f for f in numeric)})")
+        value = getattr(c, field)
+        if not _numeric(value):
+            raise TuneFileError(f"{where}: {g.path!r} = {value!r} is not a number or a vector of numbers")
+        if isinstance(value, list):
+            if g.vector == "each":
+                out += [SearchParam(f"{g.path}[{j}]", g.path, j, len(value), g.low, g.high, g.scale == "log")
+                        for j in range(len(value))]
+            else:
+                out.append(SearchParam(g.path, g.path, None, len(value), g.low, g.high, g.scale == "log"))
+        else:
+            out.append(SearchParam(g.path, g.path, None, None, g.low, g.high, g.scale == "log"))
+    space = tuple(out)
+    for end in ("low", "high"):  # both ends of every range must give a valid scenario
+        try:
+            apply(base, space, {p.name: getattr(p, end) for p in space})
+        except ScenarioError as err:
+            raise TuneFileError(f"invalid tune file {source}: the gain ranges' {end} ends give an "
+                                f"invalid scenario: {err}") from None
+    return space
+
+
+def _numeric(v) -> bool:
+    if isinstance(v, bool):
+        return False
+    if isinstance(v, (int, float)):
+        return True
+    return isinstance(v, list) and bool(v) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)
+
+
+def apply(base: Scenario, space: tuple[SearchParam, ...], values: dict[str, float]) -> Scenario:
+    """The base scenario with the gains set to ``values`` (optuna parameter name → value)."""
+    over: dict[str, Any] = {}
+    for p in space:
+        v = float(values[p.name])
+        if p.length is None:
+            over[p.path] = v
+        elif p.index is None:
+            over[p.path] = [v] * p.length
+        else:
+            cur = over.get(p.path) or list(getattr(base.controller, p.path.split(".", 1)[1]))
+            cur[p.index] = v
+            over[p.path] = cur
+    return base.with_overrides(over)
+
+
+def start_values(t: Tuning) -> dict[str, float]:
+    """The base scenario's own gains, as optuna parameter values (the "before" point)."""
+    out = {}
+    for p in t.params:
+        v = getattr(t.base.controller, p.path.split(".", 1)[1])
+        out[p.name] = float(v[p.index or 0] if isinstance(v, list) else v)
+    return out
+
+
+# ---- the objective -----------------------------------------------------------------
+class Infeasible(Exception):
+    """A trial diverged or broke a constraint; the message is the reason."""
+
+
+def cost(spec: TuneSpec, m: dict) -> float:
+    """J = m_err + w · m_eff of one run's metrics."""
+    o = spec.objective
+    j = float(m[o.error])
+    if o.effort != "none":
+        j += o.effort_weight * float(m[o.effort])
+    return j
+
+
+def aggregate(spec: TuneSpec, values) -> float:
+    """mean + λ·std (population std) or the q-quantile of per-sample costs; the value
+    itself for a nominal objective."""
+    v = np.asarray(values, dtype=float)
+    o = spec.objective
+    if o.robust == "quantile":
+        return float(np.quantile(v, o.quantile))
+    if o.robust == "mean_std":
+        return float(v.mean() + o.lam * v.std())
+    return float(v[0])
+
+
+def violation(spec: TuneSpec, item: BatchItem, label: str) -> str | None:
+    """Why a run is infeasible (divergence or a broken constraint), or None."""
+    if item.status != "ok":
+        return f"{label}: diverged at t = {item.t_diverged:.6g} s"
+    c = spec.constraints
+    if c.max_tau is not None and item.metrics["max_tau"] > c.max_tau:
+        return f"{label}: max |tau| = {item.metrics['max_tau']:.6g} N m exceeds max_tau = {c.max_tau:g}"
+    if c.max_rms_tau is not None and item.metrics["rms_tau"] > c.max_rms_tau:
+        return f"{label}: RMS tau = {item.metrics['rms_tau']:.6g} N m exceeds max_rms_tau = {c.max_rms_tau:g}"
+    return None
+
+
+def sample_set(t: Tuning, scenario: Scenario, which: Literal["tune", "holdout"]) -> list[Scenario]:
+    """The Monte Carlo tuning or held-out set around ``scenario`` (empty without one)."""
+    mc = t.spec.monte_carlo
+    if mc is None:
+        return []
+    seed, n = (mc.seed, mc.samples) if which == "tune" else (mc.holdout_seed, mc.holdout_samples)
+    params = list(mc.param)
+    return [sampling.sample(scenario, params, seed, i) for i in range(n)]
+
+
+def evaluate(t: Tuning, scenario: Scenario, report: Callable[[float, int], bool] | None = None) -> float:
+    """The objective of ``scenario`` under the tune spec.
+
+    The nominal run must be feasible (no divergence, constraints hold).  A robust
+    objective also runs the Monte Carlo tuning set; every sample must be feasible.
+    ``report(value, step)``, if given, receives the running aggregate after each sample
+    and returns True to stop (pruning); samples are then run one at a time.
+
+    Raises
+    ------
+    Infeasible
+        With the reason.
+    """
+    spec = t.spec
+    (nominal,) = simulate_batch([scenario])
+    why = violation(spec, nominal, "nominal")
+    if why:
+        raise Infeasible(why)
+    if spec.objective.robust == "none":
+        return cost(spec, nominal.metrics)
+    samples = sample_set(t, scenario, "tune")
+    costs: list[float] = []
+    chunks = [[s] for s in samples] if report is not None else [samples]
+    for chunk in chunks:
+        for item in simulate_batch(chunk):
+            why = violation(spec, item, f"Monte Carlo sample {len(costs)}")
+            if why:
+                raise Infeasible(why)
+            costs.append(cost(spec, item.metrics))
+        if report is not None and report(aggregate(spec, costs), len(costs) - 1):
+            raise _Pruned(len(costs))
+    return aggregate(spec, costs)
+
+
+class _Pruned(Exception):
+    pass
+
+
+# ---- the study -----------------------------------------------------------------------
+#: Trials that count towards ``--trials``: finished ones, including constraint failures;
+#: a trial interrupted by a killed worker does not count (it is failed and redone).
+def counted(trial) -> bool:
+    import optuna
+
+    s = trial.state
+    if s in (optuna.trial.TrialState.COMPLETE, optuna.trial.TrialState.PRUNED):
+        return True
+    return s == optuna.trial.TrialState.FAIL and FAILURE in trial.user_attrs
+
+
+def default_storage(out: Path) -> str:
+    """The default storage: a SQLite file in the output folder."""
+    return f"sqlite:///{Path(out).resolve() / 'study.db'}"
+
+
+def _is_sqlite(url: str) -> bool:
+    return url.startswith("sqlite:")
+
+
+def open_study(t: Tuning, storage: str, study_name: str | None = None):
+    """Create or load the study (same name ⇒ the same study continues).
+
+    RDB storages get a heartbeat (10 s, grace 60 s): a RUNNING trial of a worker that
+    stopped sending it is failed by the next worker that starts a trial.  Trials of a
+    worker on this host whose process no longer exists are failed at once
+    (:func:`recover_interrupted`).
+    """
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        with warnings.catch_warnings():  # the heartbeat arguments are marked experimental
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            store = optuna.storages.RDBStorage(storage, heartbeat_interval=10, grace_period=60,
+                                               engine_kwargs=_engine_kwargs(storage))
+    except Exception as err:  # bad URL, unreachable server, missing driver
+        raise TuneFileError(f"--storage {_redact(storage)!r}: cannot open the study storage: "
+                            f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}") from None
+    name = study_name or t.study_name
+    study = optuna.create_study(storage=store, study_name=name, direction="minimize", load_if_exists=True)
+    return study
+
+
+def _engine_kwargs(url: str) -> dict:
+    if _is_sqlite(url):
+        return {"connect_args": {"timeout": 60}}
+    return {"pool_pre_ping": True}
+
+
+def _redact(url: str) -> str:
+    head, sep, tail = url.partition("@")
+    if not sep or "://" not in head:
+        return url
+    scheme, _, cred = head.partition("://")
+    user = cred.split(":", 1)[0]
+    return f"{scheme}://{user}:***@{tail}"
+
+
+def worker_id() -> str:
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def recover_interrupted(study) -> list[int]:
+    """Fail the RUNNING trials left by a killed worker of this host; returns their numbers.
+
+    Every trial records its worker (``host:pid``) as the user attribute ``worker`` when
+    it starts.  A RUNNING trial whose worker is on this host and whose process no longer
+    exists can never finish: it is set to FAIL with ``interrupted`` = the reason, does
+    not count towards ``--trials``, and its point is sampled anew.  Trials of workers on
+    other hosts are left to the storage heartbeat.
+    """
+    import optuna
+
+    host = socket.gethostname()
+    done = []
+    for tr in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+        w = tr.user_attrs.get("worker", "")
+        h, _, pid = w.rpartition(":")
+        if h != host or not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+            continue
+        study._storage.set_trial_user_attr(tr._trial_id, "interrupted",
+                                           f"worker {w} ended while the trial was running; failed on resume")
+        try:
+            study._storage.set_trial_state_values(tr._trial_id, optuna.trial.TrialState.FAIL)
+        except optuna.exceptions.UpdateFinishedTrialError:
+            continue
+        done.append(tr.number)
+    return done
+
+
+def make_sampler(t: Tuning, study, storage: str):
+    """The seeded sampler.  Its seed mixes the spec seed with the number of trials already
+    in the study (a resumed run does not replay the first run's random draws) and, on a
+    shared (non-SQLite) storage, the process id (concurrent workers draw differently)."""
+    import optuna
+
+    entropy = [t.spec.study.seed, len(study.get_trials(deepcopy=False))]
+    if not _is_sqlite(storage):
+        entropy.append(os.getpid())
+    seed = int(np.random.SeedSequence(entropy).generate_state(1)[0])
+    if t.spec.study.sampler == "tpe":
+        return optuna.samplers.TPESampler(seed=seed, multivariate=True)
+    return optuna.samplers.CmaEsSampler(seed=seed, warn_independent_sampling=False)
+
+
+def n_counted(study) -> int:
+    return sum(1 for tr in study.get_trials(deepcopy=False) if counted(tr))
+
+
+def optimize(t: Tuning, storage: str, n_trials: int | None = None, study_name: str | None = None,
+             on_trial: Callable[[Any, Any], None] | None = None):
+    """Run trials until the study holds ``n_trials`` counted trials (default: the spec's).
+
+    Rerunning with the same storage and study name continues the study; several
+    processes may run this on one shared storage.  Returns the study.
+    """
+    import optuna
+
+    study = open_study(t, storage, study_name)
+    recover_interrupted(study)
+    study.sampler = make_sampler(t, study, storage)
+    if t.spec.study.pruner == "median":
+        study.pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=1)
+    else:
+        study.pruner = optuna.pruners.NopPruner()
+    target = t.spec.study.trials if n_trials is None else n_trials
+    for p in t.params:
+        study.set_user_attr("param:" + p.name, {"path": p.path, "index": p.index, "low": p.low,
+                                                "high": p.high, "log": p.log})
+    wid = worker_id()
+
+    def objective(trial):
+        trial.set_user_attr("worker", wid)
+        values = {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in t.params}
+        scenario = apply(t.base, t.params, values)
+
+        def report(value, step):
+            trial.report(value, step)
+            return trial.should_prune()
+
+        try:
+            return evaluate(t, scenario, report if t.spec.study.pruner == "median" else None)
+        except Infeasible as why:
+            trial.set_user_attr(FAILURE, str(why))
+            raise
+        except _Pruned:
+            raise optuna.TrialPruned() from None
+
+    def stop(study, trial):
+        if on_trial is not None:
+            on_trial(study, trial)
+        if n_counted(study) >= target:
+            study.stop()
+
+    remaining = target - n_counted(study)
+    if remaining > 0:
+        study.optimize(objective, n_trials=remaining, catch=(Infeasible,), callbacks=[stop],
+                       gc_after_trial=False)
+    return study
+
+
+def best(t: Tuning, study) -> tuple[Scenario, Any]:
+    """The best scenario and its trial.  Raises :class:`TuneFileError` if no trial completed."""
+    import optuna
+
+    done = [tr for tr in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))]
+    if not done:
+        raise TuneFileError(f"study {study.study_name!r} has no completed trial (every trial failed "
+                            "or was pruned); widen the gain ranges or relax the constraints")
+    tr = study.best_trial
+    s = apply(t.base, t.params, tr.params)
+    label = f"tuned ({t.spec.objective.error}, trial {tr.number})"
+    return s.model_copy(update={"name": f"{t.base.name} {label}",
+                                "description": f"{t.base.description} Gains tuned by neuroadapt tune, "
+                                               f"study {study.study_name!r}, trial {tr.number}, "
+                                               f"objective {tr.value!r}.".strip()}), tr
+
+
+# ---- before / after -------------------------------------------------------------------
+COLUMNS = ("objective", "ise", "iae", "itae", "rms_tau", "max_tau", "int_tau2")
+
+
+def summary(t: Tuning, scenario: Scenario) -> dict:
+    """Nominal metrics, the objective (``nan`` if infeasible, with the reason), and the
+    held-out Monte Carlo set's per-metric mean, std, 90 % quantile and failure count."""
+    (nom,) = simulate_batch([scenario])
+    out: dict[str, Any] = {"nominal": {}, "holdout": {}, "objective": math.nan, "reason": None}
+    if nom.status == "ok":
+        out["nominal"] = {k: nom.metrics[k] for k in COLUMNS[1:]}
+        out["nominal"]["objective_term"] = cost(t.spec, nom.metrics)
+    try:
+        out["objective"] = evaluate(t, scenario)
+    except Infeasible as why:
+        out["reason"] = str(why)
+    hold = sample_set(t, scenario, "holdout")
+    if hold:
+        items = simulate_batch(hold)
+        ok = [i for i in items if violation(t.spec, i, "") is None]
+        h: dict[str, Any] = {"n": len(items), "failed": len(items) - len(ok)}
+        if ok:
+            costs = np.array([cost(t.spec, i.metrics) for i in ok])
+            h["objective_robust"] = aggregate(t.spec, costs) if t.spec.objective.robust != "none" \
+                else float(costs.mean())
+            for k in ("cost",) + COLUMNS[1:]:
+                v = costs if k == "cost" else np.array([i.metrics[k] for i in ok])
+                h[k] = {"mean": float(v.mean()), "std": float(v.std()), "q90": float(np.quantile(v, 0.9))}
+        out["holdout"] = h
+    return out
