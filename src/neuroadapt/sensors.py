@@ -157,3 +157,15 @@ def pack(sensors: Sensors, period: float | None, dt: float, n_steps: int, n: int
     head[_k.HS_AT] = hs_at
     head[_k.NXC] = nxc
     return np.concatenate([head, table.reshape(-1)]), _k.state_size(n, d, nxc)
+
+
+def pack_hardware(scenario, nxc: int) -> tuple[np.ndarray, np.ndarray]:
+    """The sampled-data parameters ``sp`` and the initial hardware state ``hs`` of a
+    scenario: the actuator chain's discrete state, then the sampled controller's
+    (held torque, sensor memory, measurement delay ring, RK4 scratch)."""
+    n = scenario.plant.n
+    dt = scenario.simulation.dt
+    chain0 = scenario.actuator.initial_state(n, dt)
+    sp, size = pack(scenario.sensors, scenario.controller.period, dt, scenario.simulation.n_steps,
+                    n, nxc, chain0.size)
+    return sp, np.concatenate([chain0, np.zeros(size)])

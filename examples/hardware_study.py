@@ -1,0 +1,106 @@
+"""The four thesis two-link controllers on hardware-like conditions, beside the ideal case.
+
+Controllers: PID, classical adaptive, SLNN and MLNN (thesis variants, thesis gains).
+Conditions (each on top of the thesis-2link preset: deadzone and inverse deadzone,
+path (5.50), 10 s at dt = 1e-4):
+
+* ideal      — continuous control, exact measurements, unlimited torque (the thesis);
+* saturation — |u| ≤ 15 N m on both drives (just above the PID's peak, 14.4 N m: the
+  thesis tuned its PID "within the saturation limit");
+* 1 kHz      — digital control at T_s = 1 ms, zero-order hold;
+* encoder    — 1 kHz, 4096-count encoders, velocity by backward difference of the
+  readings, low-pass filtered at 100 Hz;
+* all        — saturation + 1 kHz + encoder together.
+
+Usage::
+
+    python examples/hardware_study.py [OUT_DIR]
+
+writes ``OUT_DIR/hardware.md`` (the table, markdown) and ``OUT_DIR/hardware.png``
+(‖e(t)‖ per condition), default ``OUT_DIR = docs/figures``; prints the table.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+import neuroadapt as na
+from neuroadapt.errors import SimulationDiverged
+
+CONTROLLERS = [("pid", None, "PID"), ("adaptive", None, "Adaptive"), ("slnn", "thesis", "SLNN"),
+               ("mlnn", "thesis", "MLNN")]
+SATURATION = {"actuator.chain": ["saturation"], "actuator.saturation.u_max": 15.0}
+SAMPLED = {"controller.period": 1e-3}
+ENCODER = {**SAMPLED, "sensors.counts_per_rev": 4096, "sensors.velocity": "difference",
+           "sensors.velocity_cutoff": 100.0}
+CONDITIONS = [("ideal", {}), ("saturation", SATURATION), ("1 kHz", SAMPLED), ("encoder", ENCODER),
+              ("all", {**SATURATION, **ENCODER})]
+METRICS = [("raw_ise", "raw ISE", "{:.4g}"), ("ise", "ISE", "{:.4g}"), ("max_e", "max |e|", "{:.3g}"),
+           ("rms_tau", "RMS τ", "{:.3g}"), ("max_tau", "max |τ|", "{:.3g}"), ("tv_u", "TV(u)", "{:.4g}")]
+
+
+def study():
+    """Simulate every controller under every condition; returns {(label, cond): result}."""
+    out = {}
+    for kind, variant, label in CONTROLLERS:
+        for cond, over in CONDITIONS:
+            s = na.preset("thesis-2link", controller=kind, variant=variant, overrides=over)
+            try:
+                out[label, cond] = na.simulate(s)
+            except SimulationDiverged as err:
+                out[label, cond] = err
+    return out
+
+
+def table(results) -> str:
+    head = "| controller | condition | " + " | ".join(h for _, h, _ in METRICS) + " |"
+    rows = [head, "|" + "---|" * (2 + len(METRICS))]
+    for _, _, label in CONTROLLERS:
+        for cond, _ in CONDITIONS:
+            r = results[label, cond]
+            if isinstance(r, SimulationDiverged):
+                cells = [f"diverged at t = {r.t:.3g} s"] + [""] * (len(METRICS) - 1)
+            else:
+                cells = [fmt.format(r.metrics[k]) for k, _, fmt in METRICS]
+            rows.append(f"| {label} | {cond} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def figure(results, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(CONDITIONS), 1, figsize=(8, 2.0 * len(CONDITIONS)), sharex=True, sharey=True)
+    for ax, (cond, _) in zip(axes, CONDITIONS):
+        for _, _, label in CONTROLLERS:
+            r = results[label, cond]
+            if not isinstance(r, SimulationDiverged):
+                step = max(1, r.t.size // 4000)
+                ax.semilogy(r.t[::step], np.maximum(r.e_norm[::step], 1e-6), label=label, lw=0.9)
+        ax.set_title(cond, fontsize=9, loc="left")
+        ax.set_ylabel("‖e‖ [rad]")
+        ax.grid(True, which="major", alpha=0.3)
+    axes[0].legend(ncol=4, fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: list[str]) -> None:
+    out = Path(argv[1]) if len(argv) > 1 else Path("docs/figures")
+    out.mkdir(parents=True, exist_ok=True)
+    results = study()
+    text = table(results)
+    (out / "hardware.md").write_text(text + "\n")
+    figure(results, out / "hardware.png")
+    print(text)
+
+
+if __name__ == "__main__":
+    main(sys.argv)
