@@ -520,6 +520,8 @@ def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str
     out = Path(out)
     p = plan(d, folder, match=False)
     p = _open_dir(p, out)
+    for stale in (out / PARTS).glob(".chunk-*.tmp-*"):  # left by a killed run
+        stale.unlink(missing_ok=True)
     finished = finished_chunks(out, p.n_chunks)
     todo = [k for k in range(p.n_chunks) if k not in finished]
     done_samples = sum(len(p.chunk_range(k)) for k in finished)
