@@ -18,6 +18,10 @@ from .errors import SimulationDiverged
 from .scenario import Scenario
 
 
+#: Controller kinds with an estimate f̂ of the unknown dynamics (estimation-error metrics).
+ESTIMATING = ("adaptive", "composite", "slnn", "mlnn")
+
+
 @dataclass(frozen=True)
 class Assembled:
     """A scenario packed into the kernel's arrays."""
@@ -156,8 +160,7 @@ def _rk4(s: Scenario, a: Assembled):
     if status != _l.OK:
         raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
     t = np.arange(n_rec) * (sim.dt * sim.stride)
-    has_est = bool(np.any(rec_aux[:, _l.F_HAT] != 0.0)) or s.controller.kind in ("adaptive", "composite", "slnn", "mlnn")
-    return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, has_est)
+    return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, s.controller.kind in ESTIMATING)
 
 
 def _solve_ivp(s: Scenario, a: Assembled):
@@ -189,7 +192,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
     aux = np.empty((t_rec.size, _l.N_AUX, a.n))
     for i, (ti, xi) in enumerate(zip(t_rec, X)):
         aux[i] = _l.rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1]
-    has_est = s.controller.kind in ("adaptive", "composite", "slnn", "mlnn")
+    has_est = s.controller.kind in ESTIMATING
     m = _metrics.from_signals(t_rec, aux[:, _l.E], aux[:, _l.R], aux[:, _l.TAU], aux[:, _l.U],
                               aux[:, _l.F_HAT] if has_est else None, aux[:, _l.F_TRUE] if has_est else None)
     m["nfev"] = int(sol.nfev)
@@ -239,18 +242,78 @@ class BatchItem:
     message: str | None = None
 
 
+def _pad_rows(arrays: list[np.ndarray]) -> np.ndarray:
+    """Stack 1-D arrays of possibly different lengths as zero-padded rows (C order)."""
+    out = np.zeros((len(arrays), max(a.size for a in arrays)))
+    for i, a in enumerate(arrays):
+        out[i, :a.size] = a
+    return out
+
+
+def _batch_metrics(s: Scenario, a: Assembled, acc: np.ndarray, x_end: np.ndarray) -> dict:
+    """The metrics of :func:`simulate` from a batch row (same formulas, same order)."""
+    m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1,
+                                   s.controller.kind in ("adaptive", "composite", "slnn", "mlnn"))
+    theta = _true_params(s)
+    if theta is not None:
+        st = _state_dict(a, x_end[None, :])
+        est = st["Phi_hat" if "Phi_hat" in st else "theta_hat"][:, :theta.size]
+        m["theta_error_final"] = float(np.linalg.norm(est - theta, axis=1)[-1])
+    m.update(a.info)
+    return m
+
+
+def _run_group(group: list[tuple[Scenario, Assembled]]) -> list[BatchItem]:
+    """One compiled, parallel call for scenarios of one structure."""
+    a0 = group[0][1]
+    B = len(group)
+    X0 = np.ascontiguousarray(np.stack([a.x0 for _, a in group]))
+    dt = np.array([s.simulation.dt for s, _ in group])
+    n_steps = np.array([s.simulation.n_steps for s, _ in group], dtype=np.int64)
+    bound = np.array([s.simulation.divergence_bound for s, _ in group])
+    status = np.zeros(B, dtype=np.int64)
+    k_end = np.zeros(B, dtype=np.int64)
+    X_end = np.zeros_like(X0)
+    ACC = np.zeros((B, _l.N_ACC, a0.n))
+    _l.integrate_batch(a0.plant, _pad_rows([a.pp for _, a in group]), _pad_rows([a.ap for _, a in group]),
+                       _pad_rows([a.rp for _, a in group]), a0.ckind, _pad_rows([a.cp for _, a in group]),
+                       X0, dt, n_steps, bound, status, k_end, X_end, ACC)
+    out = []
+    for b, (s, a) in enumerate(group):
+        if status[b] != _l.OK:
+            err = _diverged(a, int(k_end[b]) * s.simulation.dt, X_end[b], s.simulation.divergence_bound)
+            out.append(BatchItem("diverged", {}, err.t, str(err)))
+        else:
+            out.append(BatchItem("ok", _batch_metrics(s, a, ACC[b], X_end[b])))
+    return out
+
+
 def simulate_batch(scenarios: list[Scenario]) -> list[BatchItem]:
     """Run many scenarios and return their metrics (no time series).
 
+    Scenarios of one structure (plant kind, controller kind, state size) run together
+    in one compiled call that spreads them over all cores (numba ``prange``, see
+    :func:`neuroadapt._kernels.loop.integrate_batch`); mixed lists are grouped, and
+    the items come back in input order.  ``solve_ivp`` scenarios run one by one.
+
     A diverging scenario is reported in its own item; the others are unaffected.
-    Each item is bit-identical to :func:`simulate` of that scenario alone.
+    Each item is bit-identical to :func:`simulate` of that scenario alone: every
+    scenario runs through the same compiled :func:`~neuroadapt._kernels.loop.integrate`.
     """
-    out = []
-    for s in scenarios:
-        try:
-            res = simulate(s)
-        except SimulationDiverged as err:
-            out.append(BatchItem("diverged", {}, err.t, str(err)))
+    out: list[BatchItem | None] = [None] * len(scenarios)
+    groups: dict[tuple, list[int]] = {}
+    packed: dict[int, tuple[Scenario, Assembled]] = {}
+    for i, s in enumerate(scenarios):
+        if s.simulation.method != "rk4":
+            try:
+                out[i] = BatchItem("ok", simulate(s).metrics)
+            except SimulationDiverged as err:
+                out[i] = BatchItem("diverged", {}, err.t, str(err))
             continue
-        out.append(BatchItem("ok", res.metrics))
+        a = assemble(s)
+        packed[i] = (s, a)
+        groups.setdefault((a.plant, a.ckind, a.x0.size, a.n), []).append(i)
+    for idx in groups.values():
+        for i, item in zip(idx, _run_group([packed[i] for i in idx])):
+            out[i] = item
     return out

@@ -35,10 +35,10 @@ DERIV_LOGISTIC = 1  # σ (1 − σ)
 
 # work[0:SCRATCH] is scratch for the small vectors of the regressor; the rest of
 # ``work`` is scratch of the law.  ``warm`` carries values from one evaluation to the
-# next: the warm start of the spectral-norm power iteration.
+# next: the warm start of the spectral-norm iteration.
 SCRATCH = 8
-POWER_TOL = 1e-9
-POWER_MAXIT = 500
+RQI_MAXIT = 3
+CERT_MARGIN = 64 * 2.2e-16
 
 
 @njit(cache=True)
@@ -110,14 +110,110 @@ def frobenius(A):
 
 
 @njit(cache=True)
-def spectral_norm(A, v, y):
-    """Largest singular value of A (m × k), MATLAB ``norm(A)`` (SPEC row 7).
+def gram(A, G):
+    """G = AᵀA (k × k, symmetric; k(k+1)/2 dot products of length m)."""
+    m, k = A.shape
+    for a in range(k):
+        for b in range(a, k):
+            s = 0.0
+            for i in range(m):
+                s += A[i, a] * A[i, b]
+            G[a, b] = s
+            G[b, a] = s
 
-    Power iteration on AᵀA warm-started from ``v`` (length k, updated in place to the
-    top right singular vector), iterated until the eigen-residual
-    ‖AᵀA v − λ v‖ ≤ 1e-9 λ, which bounds the error of λ by ≈ 1e-18 λ²/gap, i.e. to
-    rounding.  k ≤ 2 is done in closed form; a run that does not converge in 500
-    iterations falls back to a symmetric eigensolver.  ``y`` is scratch of length m.
+
+@njit(cache=True)
+def rayleigh(G, v, w):
+    """w = G v and the Rayleigh quotient ρ = vᵀ G v (v of unit length)."""
+    k = v.shape[0]
+    rho = 0.0
+    for a in range(k):
+        s = 0.0
+        for b in range(k):
+            s += G[a, b] * v[b]
+        w[a] = s
+        rho += s * v[a]
+    return rho
+
+
+@njit(cache=True)
+def shifted_solve(G, mu, F, v, w):
+    """w = (G − μ I)⁻¹ v by Gaussian elimination with partial pivoting (F: k × k scratch).
+
+    A zero pivot (μ an eigenvalue to rounding) is replaced by ε ‖G‖ — in inverse
+    iteration that only scales the result.
+    """
+    k = v.shape[0]
+    scale = 0.0
+    for a in range(k):
+        for b in range(k):
+            F[a, b] = G[a, b]
+        F[a, a] -= mu
+        w[a] = v[a]
+        scale = max(scale, abs(G[a, a]))
+    tiny = 2.2e-16 * scale + 1e-300
+    for c in range(k):
+        p = c
+        for a in range(c + 1, k):
+            if abs(F[a, c]) > abs(F[p, c]):
+                p = a
+        if p != c:
+            for b in range(c, k):
+                F[c, b], F[p, b] = F[p, b], F[c, b]
+            w[c], w[p] = w[p], w[c]
+        if abs(F[c, c]) < tiny:
+            F[c, c] = tiny
+        for a in range(c + 1, k):
+            f = F[a, c] / F[c, c]
+            for b in range(c + 1, k):
+                F[a, b] -= f * F[c, b]
+            w[a] -= f * w[c]
+    for c in range(k - 1, -1, -1):
+        s = w[c]
+        for b in range(c + 1, k):
+            s -= F[c, b] * w[b]
+        w[c] = s / F[c, c]
+
+
+@njit(cache=True)
+def dominates(G, mu, F):
+    """True if μ I − G is positive definite (Cholesky succeeds), i.e. λ_max(G) < μ."""
+    k = G.shape[0]
+    for a in range(k):
+        for b in range(a + 1):
+            s = (mu if a == b else 0.0) - G[a, b]
+            for c in range(b):
+                s -= F[a, c] * F[b, c]
+            if a == b:
+                if not s > 0.0:
+                    return False
+                F[a, a] = np.sqrt(s)
+            else:
+                F[a, b] = s / F[b, b]
+    return True
+
+
+@njit(cache=True)
+def spectral_norm(A, v, s):
+    """Largest singular value σ₁ of A (m × k), MATLAB ``norm(A)`` (SPEC row 7).
+
+    σ₁² = λ_max(G), G = AᵀA.  For k ≤ 2 in closed form,
+    λ_max = (a + d)/2 + √(((a − d)/2)² + b²).  Otherwise Rayleigh-quotient iteration
+    warm-started from ``v`` (length k: the previous evaluation's top eigenvector,
+    updated in place):
+
+    ρ = vᵀGv,  v ← (G − ρI)⁻¹ v / ‖(G − ρI)⁻¹ v‖,
+
+    which converges cubically, so from a warm start one step reaches rounding level
+    (stop when ‖Gv − ρv‖ ≤ 8 ε ‖G‖; then |λ − ρ| ≤ ‖Gv − ρv‖²/gap).  The result is
+    certified to be the *largest* eigenvalue: always ρ ≤ λ_max (Rayleigh), and a
+    Cholesky factorisation of μI − G with μ = ρ (1 + 64 k ε) proves λ_max < μ.  If
+    the certificate fails (cold start, or the iteration locked onto another
+    eigenvalue), the symmetric eigensolver (LAPACK) gives λ_max and resets ``v``.
+    The relative error is therefore at most 64 k ε ≈ 1.4e-13 and in practice a few ε.
+
+    ``s`` is scratch of length ≥ 2 k² + k.  Cost per call (k = 10, m = 11), one RQI
+    step: Gram 55·11 mult-adds, LU k³/3, two mat-vecs 2k², Cholesky k³/6, ≈ 1 900 flops.
     """
     m, k = A.shape
     if k == 1:
@@ -132,43 +228,48 @@ def spectral_norm(A, v, y):
             d += A[i, 1] * A[i, 1]
         h = 0.5 * (a - d)
         return np.sqrt(0.5 * (a + d) + np.sqrt(h * h + b * b))
+    G = s[0:k * k].reshape((k, k))
+    F = s[k * k:2 * k * k].reshape((k, k))
+    w = s[2 * k * k:2 * k * k + k]
+    gram(A, G)
+    gnorm = 0.0
+    for a in range(k):
+        gnorm += G[a, a]
+    if not gnorm > 0.0:
+        return 0.0
     nv = 0.0
     for j in range(k):
         nv += v[j] * v[j]
-    if not nv > 0.0:
+    rho = -1.0
+    if nv > 0.0:
+        nv = np.sqrt(nv)
         for j in range(k):
-            v[j] = 1.0
-        nv = k
-    nv = np.sqrt(nv)
-    for j in range(k):
-        v[j] /= nv
-    for _ in range(POWER_MAXIT):
-        lam = 0.0
-        for i in range(m):
-            s = 0.0
+            v[j] /= nv
+        rho = rayleigh(G, v, w)
+        for _ in range(RQI_MAXIT):
+            shifted_solve(G, rho, F, v, w)
+            nw = 0.0
             for j in range(k):
-                s += A[i, j] * v[j]
-            y[i] = s
-            lam += s * s
-        if lam == 0.0:
-            return 0.0
-        res = 0.0
-        nz = 0.0
+                nw += w[j] * w[j]
+            nw = np.sqrt(nw)
+            if not (nw > 0.0 and nw < np.inf):
+                rho = -1.0
+                break
+            for j in range(k):
+                v[j] = w[j] / nw
+            rho = rayleigh(G, v, w)
+            res = 0.0
+            for j in range(k):
+                d = w[j] - rho * v[j]
+                res += d * d
+            if np.sqrt(res) <= 8.0 * 2.2e-16 * gnorm:
+                break
+    if rho < 0.0 or not dominates(G, rho * (1.0 + CERT_MARGIN * k) + 1e-300, F):
+        lam, vec = np.linalg.eigh(G.copy())
+        rho = lam[-1]
         for j in range(k):
-            s = 0.0
-            for i in range(m):
-                s += A[i, j] * y[i]
-            d = s - lam * v[j]
-            res += d * d
-            nz += s * s
-            v[j] = s
-        nz = np.sqrt(nz)
-        for j in range(k):
-            v[j] /= nz
-        if np.sqrt(res) <= POWER_TOL * lam:
-            return np.sqrt(lam)
-    G = A.T @ A
-    return np.sqrt(np.linalg.eigvalsh(G)[-1])
+            v[j] = vec[j, k - 1]
+    return np.sqrt(max(rho, 0.0))
 
 
 @njit(cache=True)
@@ -387,7 +488,7 @@ def law(ckind, plant_kind, pp, cp, t, q, qd, q_des, qd_des, qdd_des, e, e_dot, r
     off += L
     Wr = work[off:off + L + 1]
     off += L + 1
-    scratch = work[off:off + nin + L + 1]
+    scratch = work[off:]
     for l in range(L):
         a = 0.0
         for i in range(nin):

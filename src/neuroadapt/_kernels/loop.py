@@ -8,7 +8,7 @@ rows below), so recording costs nothing: a recorded sample is the first RK4 stag
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from . import actuators, controllers, plants, references
 
@@ -29,7 +29,14 @@ DIVERGED = 1
 def work_size(ckind, plant_kind, cp):
     n = plants.n_joints(plant_kind)
     L = int(cp[1]) if ckind == controllers.SLNN or ckind == controllers.MLNN else 0
-    return controllers.SCRATCH + 4 * (1 + 5 * n) + 4 * 7 * n + 8 * (L + 2)
+    # the MLNN's spectral norm needs 2 L² + L more (Gram matrix, LU, vector)
+    return controllers.SCRATCH + 4 * (1 + 5 * n) + 4 * 7 * n + 8 * (L + 2) + 2 * L * L + L
+
+
+@njit(cache=True)
+def warm_size(ckind, cp, n):
+    """Length of the ``warm`` array: the MLNN's top singular vectors of V̂ and Ŵ."""
+    return int(cp[1]) + n + 2 if ckind == controllers.MLNN else 4
 
 
 @njit(cache=True)
@@ -112,7 +119,7 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
     aux_s = np.zeros((N_AUX, n))
     aux_prev = np.zeros((N_AUX, n))
     work = np.zeros(work_size(ckind, plant_kind, cp))
-    warm = np.zeros(int(cp[1]) + n + 2 if ckind == controllers.MLNN else 4)
+    warm = np.zeros(warm_size(ckind, cp, n))
     acc[:, :] = 0.0
     h2 = 0.5 * dt
     for k in range(n_steps + 1):
@@ -154,3 +161,32 @@ def rhs_only(t, x, plant_kind, pp, ap, rp, ckind, cp, warm):
     work = np.zeros(work_size(ckind, plant_kind, cp))
     rhs(t, x, dx, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm)
     return dx, aux
+
+
+@njit(cache=True, parallel=True)
+def integrate_batch(plant_kind, PP, AP, RP, ckind, CP, X0, dt, n_steps, bound,
+                    status, k_end, X_end, ACC):
+    """Many scenarios of one structure in one call, spread over the cores (``prange``).
+
+    Row ``b`` of every argument is scenario ``b``, stored scenario-major: each thread
+    integrates whole scenarios, reading and writing only its own contiguous rows, so
+    there is no sharing between threads and the inner loops over one scenario's states
+    stay unit-stride.  Each scenario runs the very same :func:`integrate` as a single
+    run (recording only sample 0), hence its accumulators ``ACC[b]`` and final state are
+    bit-identical to a single run; a diverging scenario stops on its own (``status[b]``,
+    ``k_end[b]``, ``X_end[b]``) without affecting the others.
+
+    Parameter rows may be zero-padded beyond each scenario's own layout length.
+    ``dt``, ``n_steps`` and ``bound`` are per-scenario arrays.
+    """
+    B = X0.shape[0]
+    nx = X0.shape[1]
+    n = ACC.shape[2]
+    for b in prange(B):
+        rec_x = np.empty((1, nx))
+        rec_aux = np.empty((1, N_AUX, n))
+        st, k, x = integrate(plant_kind, PP[b], AP[b], RP[b], ckind, CP[b], X0[b], dt[b],
+                             n_steps[b], n_steps[b] + 1, bound[b], rec_x, rec_aux, ACC[b])
+        status[b] = st
+        k_end[b] = k
+        X_end[b, :] = x
