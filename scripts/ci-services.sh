@@ -5,6 +5,7 @@ set -euo pipefail
 command -v apt-get >/dev/null 2>&1 || exit 0
 need=()
 command -v chromium >/dev/null 2>&1 || need+=(chromium)
+command -v chromedriver >/dev/null 2>&1 || need+=(chromium-driver)
 command -v pg_ctlcluster >/dev/null 2>&1 || need+=(postgresql)
 if [ ${#need[@]} -gt 0 ]; then
     apt-get update -qq

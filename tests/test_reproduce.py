@@ -1,4 +1,4 @@
-"""`neuroadapt reproduce thesis` end to end: one run of the command (module fixture),
+"""`neuroadapt reproduce thesis` end to end: one run of the command (session fixture),
 then checks of its tables, verdicts, figures, animation and report against the
 numbers it wrote and against the thesis's (SPEC §7)."""
 
@@ -11,10 +11,8 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 from PIL import Image
-from typer.testing import CliRunner
 
 from neuroadapt import reproduce as rp
-from neuroadapt.cli import app
 
 pytestmark = pytest.mark.slow
 
@@ -29,12 +27,8 @@ EXPECTED_FIGURES = [
 
 
 @pytest.fixture(scope="module")
-def out(tmp_path_factory):
-    target = tmp_path_factory.mktemp("repro") / "reproduction"
-    result = CliRunner().invoke(app, ["reproduce", "thesis", "--out", str(target)])
-    assert result.exit_code == 0, result.output
-    assert "total time:" in result.output
-    return target
+def out(reproduction_dir):
+    return reproduction_dir  # one run of the command per session, see conftest.py
 
 
 def _csv(path):
