@@ -170,3 +170,31 @@ def test_scenario_files_load_back(out):
 def test_within_factor():
     assert rp.within_factor(2.0, 1.0) and rp.within_factor(0.5, 1.0)
     assert not rp.within_factor(2.01, 1.0) and not rp.within_factor(0.49, 1.0)
+
+
+def test_failed_run_leaves_no_folder(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from neuroadapt import SimulationDiverged
+    from neuroadapt.cli import app
+
+    def boom(progress=None):
+        raise SimulationDiverged(1.25, {"q": np.array([1e7, 0.0])}, 1e6)
+
+    monkeypatch.setattr(rp, "run_study", boom)
+    target = tmp_path / "reproduction"
+    result = CliRunner().invoke(app, ["reproduce", "thesis", "--out", str(target)])
+    assert result.exit_code == 3
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_out_is_a_file(tmp_path):
+    from typer.testing import CliRunner
+
+    from neuroadapt.cli import app
+
+    f = tmp_path / "taken"
+    f.write_text("x")
+    result = CliRunner().invoke(app, ["reproduce", "thesis", "--out", str(f)])
+    assert result.exit_code == 2
+    assert "--out" in result.output and f.read_text() == "x"

@@ -188,15 +188,42 @@ def software_versions() -> list[dict]:
     return rows
 
 
-def _claims_text(ver: list[dict]) -> list[str]:
-    out = []
+def _key_findings(ver: list[dict]) -> list[str]:
+    """A few sentences summing up the verdict table, per table and variant set."""
+
+    def pick(table, vset, start):
+        return [v for v in ver if v["table"] == table and v["variant_set"] == vset and v["claim"].startswith(start)]
+
+    def word(vs):
+        return "**reproduced**" if all(v["reproduced"] == "yes" for v in vs) else "**not reproduced**"
+
+    def count(vs):
+        return f"{sum(v['reproduced'] == 'yes' for v in vs)} of {len(vs)}"
+
+    rank = pick("4.1", "—", "ranking")
+    out = [f"Table 4.1 (one link): ranking {rank[0]['thesis']} {word(rank)} (ours: {rank[0]['ours']}); "
+           f"ratios to the adaptive controller within a factor {rp.RATIO_FACTOR:g}: {count(pick('4.1', '—', 'RMS e ratio'))}."]
+    for vset in rp.VARIANT_SETS:
+        ise, itae = pick("5.1", vset, "ranking by ISE"), pick("5.1", vset, "ranking by ITAE")
+        ratios = pick("5.1", vset, "ISE ratio") + pick("5.1", vset, "ITAE ratio")
+        absolute = pick("5.1", vset, "absolute")
+        est = pick("§5.5", vset, "the MLNN")
+        best = pick("Fig. 5.6", vset, "the MLNN") + pick("Fig. 5.7", vset, "the MLNN")
+        out.append(f"Table 5.1, {vset} variants of SLNN/MLNN: ranking by ISE {word(ise)} (ours: {ise[0]['ours']}), "
+                   f"by ITAE {word(itae)}; ratios to the MLNN within a factor {rp.RATIO_FACTOR:g}: {count(ratios)}; "
+                   f"absolute values in the raw-sum convention within a factor {rp.RATIO_FACTOR:g}: {count(absolute)}.")
+        out.append(f"Estimation error, {vset} variants: the claim that the MLNN gives the least is {word(est)} "
+                   f"(RMS of ‖f̂ − f‖ [N m]: {est[0]['ours']}); the MLNN is best in ‖e‖ and ‖r‖ "
+                   f"(figures 5.6–5.7): {word(best)}.")
+    pairs = {}
     for v in ver:
-        if v["claim"].startswith("absolute"):
-            continue
-        mark = "**reproduced**" if v["reproduced"] == "yes" else "**not reproduced**"
-        vs = "" if v["variant_set"] == "—" else f" [{v['variant_set']} variants]"
-        out.append(f"Table/figure {v['table']}{vs}: {v['claim']} — {mark} (ours: {v['ours']}; "
-                   f"thesis: {v['thesis']}; criterion: {v['criterion']}).")
+        for conv in ("true integral", "raw sample sum"):
+            if v["claim"].endswith(f"({conv})"):
+                pairs.setdefault((v["variant_set"], v["claim"].removesuffix(f" ({conv})")), []).append(v["reproduced"])
+    same = all(len(set(p)) == 1 for p in pairs.values())
+    out.append("True integrals and raw sample sums give the "
+               + ("same verdicts on every ranking and ratio" if same else "different verdicts on some checks")
+               + " (they differ by the factor dt = 1e-4 and the trapezoid's end points).")
     return out
 
 
@@ -209,13 +236,13 @@ def build(out: Path, study, t41, t51, ver, figures: dict[str, str], summary: dic
     mlnn = {r["variant_set"]: r for r in t51 if r["controller"] == "mlnn"}
     b: list = [
         Heading(1, "neuroadapt — reproduction of the thesis study"),
-        Para("Command: `neuroadapt reproduce thesis`. Thesis: *Multilayer Neuroadaptive Control of Two DOF "
-             "Robot with Deadzone* (2021). Every number below was computed by this run; the thesis's numbers "
+        Para("Command: `neuroadapt reproduce thesis`. Thesis: “Multilayer Neuroadaptive Control of Two DOF "
+             "Robot with Deadzone” (2021). Every number below was computed by this run; the thesis's numbers "
              "stand beside ours. The claims tested are the rankings and the ratios between controllers; "
              "absolute numbers depend on conventions and initial conditions that the thesis does not give."),
         Para(f"Of {n_yes + n_no} checks, {n_yes} reproduce and {n_no} do not (see the verdict table)."),
-        Heading(2, "Claims and verdicts"),
-        Bullets(_claims_text(ver)),
+        Heading(2, "Key findings"),
+        Bullets(_key_findings(ver)),
         Heading(2, "Table 4.1 — one link, RMS of e"),
         Para(f"Path {rp.ONE_LINK_PATH}; the one-link runs use the inverse deadzone. Ratios are to the "
              "classical adaptive controller. The composite adaptive row is not in the thesis."),
@@ -246,7 +273,10 @@ def build(out: Path, study, t41, t51, ver, figures: dict[str, str], summary: dic
     for vset in rp.VARIANT_SETS:
         b += [Heading(3, f"{vset} variants"),
               Table([r for r in t51 if r["variant_set"] == vset], rp.COLUMNS_EFFORT)]
-    b += [Heading(2, "All verdicts"), Table(ver), Heading(2, "Figures")]
+    b += [Heading(2, "All verdicts"),
+          Para(f"One row per check; a ratio reproduces when ours is within a factor {rp.RATIO_FACTOR:g} of the "
+               "thesis's, a ranking when the order is the same."),
+          Table(ver), Heading(2, "Figures")]
     for name, caption in figures.items():
         b.append(Image(f"figures/{name}.png", caption))
     b += [Heading(2, "Animation"),

@@ -387,6 +387,9 @@ def _figures(study: Study, figdir: Path, progress: ProgressFn | None) -> dict[st
         sub = {study.cases[k].label: R[k] for k in keys}
         figs = plots.plot_overlay(sub)
         tag = f"{vset} variants of SLNN/MLNN; composite is not in the thesis"
+        figs["error_norm"].axes[0].set_title(f"Figure 5.6: tracking error norm ‖e(t)‖, {vset} variants", fontsize=10)
+        figs["filtered_error_norm"].axes[0].set_title(
+            f"Figure 5.7: filtered tracking error norm ‖r(t)‖, {vset} variants", fontsize=10)
         save(figs["error_norm"], f"fig_5_6_error_norm_{vset}", f"Figure 5.6: ‖e‖ of every controller ({tag}).")
         save(figs["filtered_error_norm"], f"fig_5_7_filtered_error_norm_{vset}",
              f"Figure 5.7: ‖r‖ of every controller ({tag}).")

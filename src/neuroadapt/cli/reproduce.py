@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from ._common import console, err_console, handle_errors, output_dir
+from ._common import console, echo_error, err_console, handle_errors, output_dir
 
 reproduce_app = typer.Typer(no_args_is_help=True, add_completion=False,
                             help="Reproduce published studies (tables, figures, report).")
@@ -24,6 +24,12 @@ def thesis(out: Annotated[Path, typer.Option(
 
     from ..reproduce import PROGRESS_STEPS, reproduce_thesis
 
+    if out.exists() and not out.is_dir():
+        echo_error(f"--out {str(out)!r} is an existing file; give a folder (it is replaced whole on success)")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        echo_error(f"--out {str(out)!r}: cannot create its parent folder: {err.strerror}")
     start = time.perf_counter()
     with handle_errors(), output_dir(out) as tmp:
         with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
