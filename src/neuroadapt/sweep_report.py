@@ -8,8 +8,6 @@ the divergence rate (diverged samples / all samples).
 
 from __future__ import annotations
 
-import base64
-import html
 import io
 import math
 import os
@@ -45,24 +43,6 @@ def summary(df, labels: list[str]):
                 stats.update({k: math.nan for k in _STATS[3:]})
             rows.append({"controller": lb, "metric": m, **stats})
     return pd.DataFrame(rows, columns=["controller", "metric", *_STATS])
-
-
-def _fmt(x) -> str:
-    if isinstance(x, (int, np.integer)):
-        return str(int(x))
-    if isinstance(x, float) and math.isnan(x):
-        return "–"
-    if isinstance(x, float):
-        return f"{x:.4g}"
-    return str(x)
-
-
-def markdown_table(df) -> str:
-    """A GitHub-flavoured Markdown table of a DataFrame."""
-    head = "| " + " | ".join(df.columns) + " |"
-    sep = "|" + "|".join("---" for _ in df.columns) + "|"
-    body = ["| " + " | ".join(_fmt(v) for v in row) + " |" for row in df.itertuples(index=False)]
-    return "\n".join([head, sep, *body])
 
 
 def gains_statement(plan) -> str:
@@ -201,7 +181,7 @@ def fig_pareto(df, labels, target=None):
     return fig
 
 
-def _save(fig, path: Path) -> bytes:
+def _save(fig, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     buf = io.BytesIO()
@@ -211,37 +191,40 @@ def _save(fig, path: Path) -> bytes:
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     tmp.write_bytes(data)
     os.replace(tmp, path)
-    return data
 
 
-def html_section(plan, summ, images: dict[str, bytes]) -> str:
-    """The sweep's section of an HTML report (figures embedded as data URIs)."""
+def blocks(plan, summ, figures: dict[str, str]) -> list:
+    """The sweep's report section as blocks of :mod:`neuroadapt._report` (the
+    reproduction report's renderer), figures given as paths relative to the report."""
+    from ._report import Bullets, Heading, Image, Para, Table
+
     d = plan.definition
-    dists = "".join(f"<li><code>{html.escape(p.path)}</code>: {html.escape(p.kind)} "
-                    f"{html.escape(str({k: v for k, v in p.model_dump().items() if k not in ('path', 'kind')}))}</li>"
-                    for p in d.params)
-    main = summ[summ["metric"].isin(["ise", "itae", "rms_tau"])]
-    tbl = main.to_html(index=False, float_format=lambda x: f"{x:.4g}", border=0, classes="summary")
-    figs = "".join(f'<figure><img alt="{html.escape(k)}" src="data:image/png;base64,'
-                   f'{base64.b64encode(v).decode()}"><figcaption>{html.escape(k)}</figcaption></figure>'
-                   for k, v in images.items())
-    return (f"<section><h2>Robustness sweep: {html.escape(d.name)}</h2>"
-            f"<p>{html.escape(d.description)}</p>"
-            f"<p>{d.samples} samples × {len(plan.bases)} controllers, seed {d.seed} "
-            f"(sample i draws from SeedSequence([{d.seed}, i])), definition hash <code>{plan.digest}</code>.</p>"
-            f"<ul>{dists}</ul><p><strong>Unequal gains.</strong> {html.escape(gains_statement(plan))}</p>"
-            f"{tbl}{figs}</section>")
-
-
-_CSS = ("body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}"
-        "table.summary{border-collapse:collapse;font-size:0.85em}"
-        "table.summary td,table.summary th{padding:2px 8px;border-bottom:1px solid #ddd;text-align:right}"
-        "img{max-width:100%}figure{margin:1em 0}")
+    dists = [f"`{p.path}`: {p.kind}" + (" (scale)" if p.mode == "scale" else "") + ", "
+             + ", ".join(f"{k} = {v}" for k, v in p.model_dump().items()
+                         if k not in ("path", "kind", "mode", "per_entry") and v is not None)
+             + (", per entry" if p.per_entry else "") for p in d.params]
+    rows = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items()}
+            for r in summ.to_dict("records")]
+    captions = {"box_ise_itae.png": "ISE and ITAE per controller (violin and box, samples not diverged).",
+                "ise_vs_fields.png": "ISE against each swept field.",
+                "itae_vs_fields.png": "ITAE against each swept field.",
+                "ise_vs_rms_tau.png": "ISE against RMS torque, every sample.",
+                "pareto.png": "Error–effort Pareto plot: median and 5–95 % of ISE and RMS torque per controller."}
+    return [Heading(2, f"Robustness sweep: {d.name}"), Para(d.description or " "),
+            Para(f"{d.samples} samples × {len(plan.bases)} controllers ({', '.join(plan.labels)}), seed {d.seed}: "
+                 f"sample i draws from `SeedSequence([{d.seed}, i])`; definition hash `{plan.digest}`. "
+                 "Statistics over the samples that did not diverge; `worst` is the largest value."),
+            Bullets(dists or ["no swept field (repeated nominal runs)"]),
+            Para("**Unequal gains.** " + gains_statement(plan)),
+            Table(rows, ["controller", "metric", *_STATS]),
+            *[Image(path, captions.get(Path(path).name, Path(path).name)) for path in figures.values()]]
 
 
 def write_outputs(plan, df, out: Path) -> dict[str, Path]:
     """Write ``summary.csv``, ``summary.md``, the figures and ``report.html`` into ``out``."""
     import matplotlib
+
+    from ._report import to_html, to_markdown
 
     matplotlib.use("Agg")
     out = Path(out)
@@ -249,23 +232,20 @@ def write_outputs(plan, df, out: Path) -> dict[str, Path]:
     summ = summary(df, labels)
     paths = {"summary.csv": out / "summary.csv", "summary.md": out / "summary.md", "report.html": out / "report.html"}
     _write_text(paths["summary.csv"], summ.to_csv(index=False, float_format="%.10g"))
-    md = (f"# Sweep {plan.definition.name}\n\n{plan.definition.samples} samples × {len(labels)} controllers, "
-          f"definition hash `{plan.digest}`. Statistics over the samples that did not diverge; "
-          "`worst` is the largest value.\n\n" + gains_statement(plan) + "\n\n" + markdown_table(summ) + "\n")
-    _write_text(paths["summary.md"], md)
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
     target = plan.definition.match_effort if plan.effort else None
-    images = {}
+    figures = {}
     for name, fig in (("box_ise_itae.png", fig_box(df, labels)), ("ise_vs_fields.png", fig_vs_fields(df, labels)),
                       ("itae_vs_fields.png", fig_vs_fields(df, labels, "itae")),
                       ("ise_vs_rms_tau.png", fig_effort_scatter(df, labels)),
                       ("pareto.png", fig_pareto(df, labels, target))):
         paths[name] = figdir / name
-        images[name] = _save(fig, paths[name])
-    page = (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>Sweep {html.escape(plan.definition.name)}"
-            f"</title><style>{_CSS}</style></head><body>{html_section(plan, summ, images)}</body></html>")
-    _write_text(paths["report.html"], page)
+        _save(fig, paths[name])
+        figures[name] = f"figures/{name}"
+    bl = blocks(plan, summ, figures)
+    _write_text(paths["summary.md"], to_markdown(bl))
+    _write_text(paths["report.html"], to_html(bl, out, f"Sweep {plan.definition.name}"))
     return paths
 
 
