@@ -16,6 +16,7 @@ from . import metrics as _metrics
 from ._kernels import loop as _l
 from .errors import SimulationDiverged
 from .scenario import Scenario
+from .sensors import pack_hardware
 
 
 #: Controller kinds with an estimate f̂ of the unknown dynamics (estimation-error metrics).
@@ -36,6 +37,8 @@ class Assembled:
     n: int
     states: dict[str, tuple[int, tuple[int, ...]]]
     info: dict = field(default_factory=dict)
+    sp: np.ndarray | None = None  # sampled-data parameters (neuroadapt.sensors.pack_hardware)
+    hs: np.ndarray | None = None  # initial hardware state; integrate a copy
 
 
 def assemble(s: Scenario) -> Assembled:
@@ -61,8 +64,9 @@ def assemble(s: Scenario) -> Assembled:
         packed = c.pack(n, s.simulation.seed, q0, qd0, s.plant.code)
     x0 = np.concatenate([q0, qd0, packed.x0])
     states = {k: (2 * n + off, shape) for k, (off, shape) in packed.states.items()}
-    return Assembled(s.plant.code, s.plant.pack(), s.actuator.pack(n, s.simulation.horizon), rp,
-                     packed.code, packed.params, x0, n, states, info)
+    sp, hs = pack_hardware(s, packed.x0.size)
+    return Assembled(s.plant.code, s.plant.pack(), s.actuator.pack(n, s.simulation.horizon, s.simulation.dt), rp,
+                     packed.code, packed.params, x0, n, states, info, sp, hs)
 
 
 @dataclass(frozen=True)
@@ -156,7 +160,7 @@ def _rk4(s: Scenario, a: Assembled):
     rec_aux = np.empty((n_rec, _l.N_AUX, a.n))
     acc = np.zeros((_l.N_ACC, a.n))
     status, k, x = _l.integrate(a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N,
-                                sim.stride, sim.divergence_bound, rec_x, rec_aux, acc)
+                                sim.stride, sim.divergence_bound, rec_x, rec_aux, acc, a.sp, a.hs.copy())
     if status != _l.OK:
         raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
     t = np.arange(n_rec) * (sim.dt * sim.stride)
@@ -277,7 +281,8 @@ def _run_group(group: list[tuple[Scenario, Assembled]]) -> list[BatchItem]:
     ACC = np.zeros((B, _l.N_ACC, a0.n))
     _l.integrate_batch(a0.plant, _pad_rows([a.pp for _, a in group]), _pad_rows([a.ap for _, a in group]),
                        _pad_rows([a.rp for _, a in group]), a0.ckind, _pad_rows([a.cp for _, a in group]),
-                       X0, dt, n_steps, bound, status, k_end, X_end, ACC)
+                       X0, dt, n_steps, bound, status, k_end, X_end, ACC,
+                       _pad_rows([a.sp for _, a in group]), _pad_rows([a.hs for _, a in group]))
     out = []
     for b, (s, a) in enumerate(group):
         if status[b] != _l.OK:

@@ -257,3 +257,22 @@ def drive(ap, tau_seq, hs, tau_in_seq, u_seq):
     dm = np.zeros(n)
     for k in range(tau_seq.shape[0]):
         apply_step(ap, float(k), tau_seq[k], u_seq[k], tau_in_seq[k], dp, dm, hs, True)
+
+
+@njit(cache=True)
+def chain_state_size(ap, n):
+    """Length of ``hs`` the chain of ``ap`` needs (``hs[0]`` included)."""
+    c0 = int(ap[CHAIN_AT])
+    size = 1
+    i = c0 + 1
+    for _ in range(int(ap[c0])):
+        kind = int(ap[i])
+        so = int(ap[i + 1])
+        if kind == EL_BACKLASH:
+            size = max(size, so + n)
+        elif kind == EL_BACKLASH_INVERSE:
+            size = max(size, so + 2 * n + 1)
+        elif kind == EL_DELAY:
+            size = max(size, so + n * int(ap[i + 3 + n]))
+        i += 3 + int(ap[i + 2])
+    return size

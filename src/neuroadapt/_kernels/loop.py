@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from . import actuators, controllers, plants, references
+from . import actuators, controllers, plants, references, sampled, sensors
 
 Q_DES, QD_DES, QDD_DES, E, R, TAU, U, TAU_IN, F_HAT, F_TRUE, D_PLUS, D_MINUS = range(12)
 N_AUX = 12
@@ -40,8 +40,14 @@ def warm_size(ckind, cp, n):
 
 
 @njit(cache=True)
-def rhs(t, x, dx, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm):
-    """ẋ = f(t, x) of the closed loop; returns True if the law has an estimate f̂."""
+def rhs(t, x, dx, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, commit):
+    """ẋ = f(t, x) of the closed loop; returns True if the law has an estimate f̂.
+
+    ``sp`` / ``hs``: sampled-data parameters and the hardware state (actuator chain,
+    sampled controller; :mod:`.sensors`, :mod:`.sampled`).  A sampled controller's
+    torque is the one held since its last sample (ẋ_c = 0 here).  ``commit``: this
+    is the step's first stage, which advances the actuator chain's discrete states.
+    """
     n = plants.n_joints(plant_kind)
     q = x[0:n]
     qd = x[n:2 * n]
@@ -52,11 +58,14 @@ def rhs(t, x, dx, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm):
     for j in range(n):
         e[j] = q[j] - aux[Q_DES, j]
         e_dot[j] = qd[j] - aux[QD_DES, j]
-    has_est = controllers.law(
-        ckind, plant_kind, pp, cp, t, q, qd, aux[Q_DES], aux[QD_DES], aux[QDD_DES],
-        e, e_dot, r, x[2 * n:], dx[2 * n:], aux[TAU], aux[F_HAT], aux[F_TRUE],
-        work[n:], warm)
-    actuators.apply(ap, t, aux[TAU], aux[U], aux[TAU_IN], aux[D_PLUS], aux[D_MINUS])
+    if sampled.period_steps(sp) > 0:
+        has_est = sampled.held(cp, sp, hs, e, e_dot, r, dx[2 * n:], aux[TAU], aux[F_HAT], aux[F_TRUE])
+    else:
+        has_est = controllers.law(
+            ckind, plant_kind, pp, cp, t, q, qd, aux[Q_DES], aux[QD_DES], aux[QDD_DES],
+            e, e_dot, r, x[2 * n:], dx[2 * n:], aux[TAU], aux[F_HAT], aux[F_TRUE],
+            work[n:], warm)
+    actuators.apply_step(ap, t, aux[TAU], aux[U], aux[TAU_IN], aux[D_PLUS], aux[D_MINUS], hs, commit)
     plants.forward_dynamics(plant_kind, pp, q, qd, aux[TAU_IN], dx[n:2 * n])
     for j in range(n):
         dx[j] = qd[j]
@@ -99,13 +108,17 @@ def accumulate(acc, aux, aux_prev, k, n_steps, dt):
 
 @njit(cache=True)
 def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
-              rec_x, rec_aux, acc):
+              rec_x, rec_aux, acc, sp, hs):
     """Classical RK4 with step dt over t_k = k dt, k = 0 … n_steps.
 
     Samples k = 0, stride, 2 stride, … go into ``rec_x`` / ``rec_aux``; every step
     goes into ``acc``.  Stops at the first step whose state is non-finite or has an
     entry beyond ``bound`` in magnitude.  Returns ``(status, k, x)`` with the step
     reached and the state there (the offending one if diverged).
+
+    ``sp`` / ``hs`` (see :func:`rhs`): with a sampled controller (period m steps) the
+    controller is sampled at every k with k mod m = 0, before the step's first stage;
+    ``hs`` is updated in place (pass a fresh copy per run).
     """
     nx = x0.shape[0]
     n = plants.n_joints(plant_kind)
@@ -122,9 +135,12 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
     warm = np.zeros(warm_size(ckind, cp, n))
     acc[:, :] = 0.0
     h2 = 0.5 * dt
+    m = sampled.period_steps(sp)
     for k in range(n_steps + 1):
         t = k * dt
-        rhs(t, x, k1, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm)
+        if m > 0 and k % m == 0:
+            sampled.sample(k // m, t, x, plant_kind, pp, rp, ckind, cp, sp, hs, work, warm)
+        rhs(t, x, k1, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, True)
         accumulate(acc, aux, aux_prev, k, n_steps, dt)
         aux_prev[:, :] = aux
         if k % stride == 0:
@@ -135,13 +151,13 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
             break
         for i in range(nx):
             xs[i] = x[i] + h2 * k1[i]
-        rhs(t + h2, xs, k2, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm)
+        rhs(t + h2, xs, k2, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False)
         for i in range(nx):
             xs[i] = x[i] + h2 * k2[i]
-        rhs(t + h2, xs, k3, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm)
+        rhs(t + h2, xs, k3, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False)
         for i in range(nx):
             xs[i] = x[i] + dt * k3[i]
-        rhs(t + dt, xs, k4, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm)
+        rhs(t + dt, xs, k4, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False)
         bad = False
         for i in range(nx):
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -159,13 +175,16 @@ def rhs_only(t, x, plant_kind, pp, ap, rp, ckind, cp, warm):
     dx = np.empty(x.shape[0])
     aux = np.zeros((N_AUX, n))
     work = np.zeros(work_size(ckind, plant_kind, cp))
-    rhs(t, x, dx, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm)
+    # continuous controller, stateless chain (solve_ivp has no fixed grid to step on)
+    sp = np.zeros(sensors.NOISE)
+    hs = np.zeros(actuators.chain_state_size(ap, n))
+    rhs(t, x, dx, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False)
     return dx, aux
 
 
 @njit(cache=True, parallel=True)
 def integrate_batch(plant_kind, PP, AP, RP, ckind, CP, X0, dt, n_steps, bound,
-                    status, k_end, X_end, ACC):
+                    status, k_end, X_end, ACC, SP, HS):
     """Many scenarios of one structure in one call, spread over the cores (``prange``).
 
     Row ``b`` of every argument is scenario ``b``, stored scenario-major: each thread
@@ -186,7 +205,7 @@ def integrate_batch(plant_kind, PP, AP, RP, ckind, CP, X0, dt, n_steps, bound,
         rec_x = np.empty((1, nx))
         rec_aux = np.empty((1, N_AUX, n))
         st, k, x = integrate(plant_kind, PP[b], AP[b], RP[b], ckind, CP[b], X0[b], dt[b],
-                             n_steps[b], n_steps[b] + 1, bound[b], rec_x, rec_aux, ACC[b])
+                             n_steps[b], n_steps[b] + 1, bound[b], rec_x, rec_aux, ACC[b], SP[b], HS[b])
         status[b] = st
         k_end[b] = k
         X_end[b, :] = x
