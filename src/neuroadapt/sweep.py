@@ -457,8 +457,9 @@ def _dask(payload: dict, todo: list[int], scheduler: str, workers: int | None, d
         if n and not (n.isdigit() and int(n) >= 1):
             raise ScenarioError(f"--scheduler {scheduler!r}: expected local:N with N >= 1 workers")
         n_workers = int(n) if n else (workers or os.cpu_count() or 1)
+        # one compute lane per worker process: numba's threads too (results do not depend on it)
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None)
+                               host="127.0.0.1", dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"})
         client = Client(cluster)
     elif scheduler.startswith("tcp://"):
         client = Client(scheduler, timeout="30s")

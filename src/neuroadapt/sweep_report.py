@@ -210,7 +210,7 @@ def blocks(plan, summ, figures: dict[str, str]) -> list:
                 "itae_vs_fields.png": "ITAE against each swept field.",
                 "ise_vs_rms_tau.png": "ISE against RMS torque, every sample.",
                 "pareto.png": "Error–effort Pareto plot: median and 5–95 % of ISE and RMS torque per controller."}
-    return [Heading(2, f"Robustness sweep: {d.name}"), Para(d.description or " "),
+    return [Heading(2, f"Robustness sweep: {d.name}"), *([Para(d.description)] if d.description else []),
             Para(f"{d.samples} samples × {len(plan.bases)} controllers ({', '.join(plan.labels)}), seed {d.seed}: "
                  f"sample i draws from `SeedSequence([{d.seed}, i])`; definition hash `{plan.digest}`. "
                  "Statistics over the samples that did not diverge; `worst` is the largest value."),

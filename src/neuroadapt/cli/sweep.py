@@ -55,7 +55,7 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
 
     t = Table(title=f"sweep {d.name}: {d.samples} samples (over those not diverged)")
     cols = (("ise", "median"), ("ise", "q95"), ("itae", "median"), ("itae", "q95"), ("rms_tau", "median"))
-    t.add_column("controller")
+    t.add_column("controller", no_wrap=True)
     for m, stat in cols:
         t.add_column(f"{m} {stat}", justify="right")
     t.add_column("diverged", justify="right")
