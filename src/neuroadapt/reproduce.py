@@ -176,7 +176,8 @@ def table_4_1(study: Study) -> list[dict]:
             "ratio_to_adaptive": ratio, "thesis_ratio_to_adaptive": th_ratio,
             "ratio_within_factor": (_yn(within_factor(ratio, th_ratio)) if th_ratio is not None and ctrl != ref else ""),
             "rank": ranks.get(ctrl, ""), "thesis_rank": thesis_ranks.get(ctrl, ""),
-            "rms_r": m["rms_r"], "rms_est_error": m.get("rms_est_error"), **_effort(m),
+            "rms_r": m["rms_r"], "ise": m["ise"], "raw_ise": m["raw_ise"],
+            "rms_est_error": m.get("rms_est_error"), **_effort(m),
         })
     return rows
 
