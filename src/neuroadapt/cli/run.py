@@ -267,8 +267,9 @@ def controllers(name: Annotated[Optional[str], typer.Argument(help="Show this co
         console.print(f"[bold]{c['name']}[/]: {c['description']}  equations {c['equation']}; "
                       f"plants: {', '.join(c['plants'])}", highlight=False)
         table = Table(title_justify="left")
-        for col in ("field", "type", "default", "one-link default", "description"):
-            table.add_column(col)
+        for col in ("field", "type", "default", "one-link default"):
+            table.add_column(col, no_wrap=True)
+        table.add_column("description")
         one = ONE_LINK_DEFAULTS.get(name, {})
         for f, info in c["fields"].items():
             table.add_row(f"controller.{f}", type_name(KINDS[name].model_fields[f].annotation),
