@@ -227,6 +227,13 @@ def _key_findings(ver: list[dict]) -> list[str]:
     return out
 
 
+def _scale_41(t41: list[dict]) -> str:
+    q = [r["thesis_rms_e"] / r["rms_e"] for r in t41 if r["thesis_rms_e"] is not None]
+    return (f"The thesis's RMS values are {min(q):.3g}–{max(q):.3g} times ours: its absolute numbers use a "
+            "scale or convention that the thesis does not state, so only the ranking and the ratios are compared "
+            "(raw sums Σe² and true integrals ∫e² dt are in table_4_1.csv).")
+
+
 def build(out: Path, study, t41, t51, ver, figures: dict[str, str], summary: dict) -> list:
     R = study.results
     poles = R["1link-state_feedback"].info.get("closed_loop_poles")
@@ -247,6 +254,7 @@ def build(out: Path, study, t41, t51, ver, figures: dict[str, str], summary: dic
         Para(f"Path {rp.ONE_LINK_PATH}; the one-link runs use the inverse deadzone. Ratios are to the "
              "classical adaptive controller. The composite adaptive row is not in the thesis."),
         Table(t41, rp.COLUMNS_4_1),
+        Para(_scale_41(t41)),
         Para(f"State feedback K = [1, 0.05]: computed closed-loop poles of A − BK: {pole_text} "
              "(the thesis claims −0.185 ± j0.869; SPEC row 5)."),
         Heading(2, "Table 5.1 — two links, ISE and ITAE summed over both joints, 10 s"),
