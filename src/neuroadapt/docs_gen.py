@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import inspect
+import re
 import sys
 import types
 import typing
@@ -85,8 +86,12 @@ def _cell(text: str) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
+_ROLE = re.compile(r":(?:mod|func|class|data|meth|attr):`~?([^`]+)`")
+
+
 def _doc(cls) -> str:
-    return inspect.cleandoc(cls.__doc__ or "")
+    """A class docstring as Markdown (Sphinx roles become code spans)."""
+    return _ROLE.sub(r"`\1`", inspect.cleandoc(cls.__doc__ or ""))
 
 
 def _table(model: type[BaseModel], prefix: str, one_link: dict | None = None) -> list[str]:
@@ -140,6 +145,9 @@ _RULES = [
     "`controller.theta_hat0` length 7 (two links) or 2 (one-link adaptive, Φ = [B, J]) or 3 "
     "(one-link composite, θ = [J, B, dz]).",
     "`controller.kind` must be available for `plant.kind` (`state_feedback` is one-link only).",
+    "`controller.period` (sampled-data control) and `actuator.delay` must be whole numbers of steps "
+    "`simulation.dt`; sensor imperfections (`[sensors]`) need a sampled controller; stateful "
+    "`actuator.chain` elements and a sampled controller need `simulation.method = \"rk4\"`.",
     "No unknown keys anywhere, no NaN or infinity.",
 ]
 
