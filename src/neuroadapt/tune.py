@@ -454,7 +454,7 @@ def open_study(t: Tuning, storage: str, study_name: str | None = None):
     """
     import optuna
 
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    optuna.logging.set_verbosity(optuna.logging.ERROR)  # failures are reported as trial attributes
     try:
         with warnings.catch_warnings():  # the heartbeat arguments are marked experimental
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
@@ -618,13 +618,20 @@ COLUMNS = ("objective", "ise", "iae", "itae", "rms_tau", "max_tau", "int_tau2")
 
 
 def summary(t: Tuning, scenario: Scenario) -> dict:
-    """Nominal metrics, the objective (``nan`` if infeasible, with the reason), and the
-    held-out Monte Carlo set's per-metric mean, std, 90 % quantile and failure count."""
+    """What the before/after table shows of one scenario.
+
+    ``objective``: the tuning objective (``nan`` if infeasible, ``reason`` says why);
+    ``nominal``: the nominal run's metrics (empty if it diverged); ``holdout``: over the
+    held-out Monte Carlo set, the number of samples, how many diverged and how many broke
+    a constraint, and over the samples that did not diverge the aggregate of the cost
+    (the objective's robust form, or the mean for a nominal objective) and each metric's
+    mean, std and 90 % quantile.
+    """
     (nom,) = simulate_batch([scenario])
     out: dict[str, Any] = {"nominal": {}, "holdout": {}, "objective": math.nan, "reason": None}
     if nom.status == "ok":
         out["nominal"] = {k: nom.metrics[k] for k in COLUMNS[1:]}
-        out["nominal"]["objective_term"] = cost(t.spec, nom.metrics)
+        out["nominal"]["cost"] = cost(t.spec, nom.metrics)
     try:
         out["objective"] = evaluate(t, scenario)
     except Infeasible as why:
@@ -632,11 +639,12 @@ def summary(t: Tuning, scenario: Scenario) -> dict:
     hold = sample_set(t, scenario, "holdout")
     if hold:
         items = simulate_batch(hold)
-        ok = [i for i in items if violation(t.spec, i, "") is None]
-        h: dict[str, Any] = {"n": len(items), "failed": len(items) - len(ok)}
+        ok = [i for i in items if i.status == "ok"]
+        h: dict[str, Any] = {"n": len(items), "diverged": len(items) - len(ok),
+                             "violated": sum(violation(t.spec, i, "") is not None for i in ok)}
         if ok:
             costs = np.array([cost(t.spec, i.metrics) for i in ok])
-            h["objective_robust"] = aggregate(t.spec, costs) if t.spec.objective.robust != "none" \
+            h["aggregate"] = aggregate(t.spec, costs) if t.spec.objective.robust != "none" \
                 else float(costs.mean())
             for k in ("cost",) + COLUMNS[1:]:
                 v = costs if k == "cost" else np.array([i.metrics[k] for i in ok])

@@ -34,32 +34,37 @@ def _fmt(v: Any) -> str:
 
 def before_after_rows(before: dict, after: dict) -> list[list[str]]:
     """Rows ``[set, metric, before, after, after/before]`` for the nominal scenario and the
-    held-out Monte Carlo set (mean ± std, 90 % quantile, failures)."""
+    held-out Monte Carlo set (mean ± std and 90 % quantile over the samples that did not
+    diverge; counts of diverged samples and of broken constraints).  ``cost`` is the
+    per-run objective term J = m_err + w·m_eff."""
     rows = []
 
     def ratio(a, b):
-        return _fmt(b / a) if isinstance(a, float) and isinstance(b, float) and a not in (0.0,) \
-            and not math.isnan(a) and not math.isnan(b) else "—"
+        ok = isinstance(a, float) and isinstance(b, float) and a != 0.0 and math.isfinite(a) and math.isfinite(b)
+        return _fmt(b / a) if ok else "—"
 
     rows.append(["nominal", "objective", _fmt(before["objective"]), _fmt(after["objective"]),
                  ratio(before["objective"], after["objective"])])
-    for k in _t.COLUMNS[1:]:
+    if before["reason"] or after["reason"]:
+        rows.append(["nominal", "infeasible because", before["reason"] or "—", after["reason"] or "—", "—"])
+    for k in ("cost",) + _t.COLUMNS[1:]:
         a, b = before["nominal"].get(k), after["nominal"].get(k)
         rows.append(["nominal", k, _fmt(a), _fmt(b), ratio(a, b)])
     hb, ha = before["holdout"], after["holdout"]
     if ha or hb:
         n = ha.get("n", hb.get("n"))
-        rows.append([f"held-out ({n})", "failed (diverged / constraint)", str(hb.get("failed", "—")),
-                     str(ha.get("failed", "—")), "—"])
-        rows.append([f"held-out ({n})", "objective (aggregate)", _fmt(hb.get("objective_robust")),
-                     _fmt(ha.get("objective_robust")), ratio(hb.get("objective_robust"), ha.get("objective_robust"))])
+        label = f"held-out ({n})"
+        rows.append([label, "diverged", str(hb.get("diverged", "—")), str(ha.get("diverged", "—")), "—"])
+        rows.append([label, "constraint broken", str(hb.get("violated", "—")), str(ha.get("violated", "—")), "—"])
+        rows.append([label, "aggregate of cost", _fmt(hb.get("aggregate")), _fmt(ha.get("aggregate")),
+                     ratio(hb.get("aggregate"), ha.get("aggregate"))])
         for k in ("cost",) + _t.COLUMNS[1:]:
             a, b = hb.get(k), ha.get(k)
             if a is None and b is None:
                 continue
             fa = f"{_fmt(a['mean'])} ± {_fmt(a['std'])} (q90 {_fmt(a['q90'])})" if a else "—"
             fb = f"{_fmt(b['mean'])} ± {_fmt(b['std'])} (q90 {_fmt(b['q90'])})" if b else "—"
-            rows.append([f"held-out ({n})", k, fa, fb, ratio(a["mean"] if a else None, b["mean"] if b else None)])
+            rows.append([label, k, fa, fb, ratio(a["mean"] if a else None, b["mean"] if b else None)])
     return rows
 
 
@@ -149,7 +154,7 @@ def importance_figure(imp: dict[str, float], path: Path) -> None:
 
 def _md_table(header: list[str], rows: list[list[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    lines += ["| " + " | ".join(c.replace("|", "\\|") for c in r) + " |" for r in rows]
     return "\n".join(lines)
 
 

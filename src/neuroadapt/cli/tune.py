@@ -66,8 +66,10 @@ def tune(
             out_dir.mkdir(parents=True, exist_ok=True)
             with err_console.status(f"writing the report into {out_dir}"):
                 summary = _write(t, st, out_dir)
+            b = summary["before"]
+            start = f"{b['objective']:.6g}" if b["reason"] is None else f"infeasible: {b['reason']}"
             err_console.print(f"best trial {summary['best_trial']}: objective {summary['best_value']:.6g} "
-                              f"(starting gains {summary['before']['objective']:.6g}); report in {out_dir}")
+                              f"(starting gains: {start}); report in {out_dir}", highlight=False)
 
 
 def _run(t, url: str, trials: int | None, name: str):
