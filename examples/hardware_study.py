@@ -16,7 +16,7 @@ Usage::
 
     python examples/hardware_study.py [OUT_DIR]
 
-writes ``OUT_DIR/hardware.md`` (the table, markdown) and ``OUT_DIR/hardware.png``
+writes ``OUT_DIR/hardware_table.md`` (the table, markdown) and ``OUT_DIR/hardware.png``
 (‖e(t)‖ per condition), default ``OUT_DIR = docs/figures``; prints the table.
 """
 
@@ -38,8 +38,14 @@ ENCODER = {**SAMPLED, "sensors.counts_per_rev": 4096, "sensors.velocity": "diffe
            "sensors.velocity_cutoff": 100.0}
 CONDITIONS = [("ideal", {}), ("saturation", SATURATION), ("1 kHz", SAMPLED), ("encoder", ENCODER),
               ("all", {**SATURATION, **ENCODER})]
-METRICS = [("raw_ise", "raw ISE", "{:.4g}"), ("ise", "ISE", "{:.4g}"), ("max_e", "max |e|", "{:.3g}"),
-           ("rms_tau", "RMS τ", "{:.3g}"), ("max_tau", "max |τ|", "{:.3g}"), ("tv_u", "TV(u)", "{:.4g}")]
+METRICS = [("raw_ise", "raw ISE", "{:.4g}"), ("ise", "ISE [rad² s]", "{:.4g}"), ("max_e", "max e [rad]", "{:.3g}"),
+           ("rms_tau", "RMS τ [N m]", "{:.3g}"), ("max_tau", "max τ [N m]", "{:.3g}"),
+           ("rms_tau_in", "RMS τ_in [N m]", "{:.3g}"), ("tv_u", "TV(u) [N m]", "{:.4g}")]
+
+
+def _values(r) -> dict:
+    """The run's metrics plus the RMS of the torque that reaches the joints, τ_in."""
+    return {**r.metrics, "rms_tau_in": float(np.sqrt(np.mean(np.sum(r.tau_in ** 2, axis=1))))}
 
 
 def study():
@@ -64,7 +70,8 @@ def table(results) -> str:
             if isinstance(r, SimulationDiverged):
                 cells = [f"diverged at t = {r.t:.3g} s"] + [""] * (len(METRICS) - 1)
             else:
-                cells = [fmt.format(r.metrics[k]) for k, _, fmt in METRICS]
+                v = _values(r)
+                cells = [fmt.format(v[k]) for k, _, fmt in METRICS]
             rows.append(f"| {label} | {cond} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
 
@@ -81,7 +88,8 @@ def figure(results, path: Path) -> None:
             r = results[label, cond]
             if not isinstance(r, SimulationDiverged):
                 step = max(1, r.t.size // 4000)
-                ax.semilogy(r.t[::step], np.maximum(r.e_norm[::step], 1e-6), label=label, lw=0.9)
+                ax.semilogy(r.t[::step], np.maximum(r.e_norm[::step], 1e-5), label=label, lw=0.9)
+        ax.set_ylim(1e-4, 1.0)
         ax.set_title(cond, fontsize=9, loc="left")
         ax.set_ylabel("‖e‖ [rad]")
         ax.grid(True, which="major", alpha=0.3)
@@ -97,7 +105,7 @@ def main(argv: list[str]) -> None:
     out.mkdir(parents=True, exist_ok=True)
     results = study()
     text = table(results)
-    (out / "hardware.md").write_text(text + "\n")
+    (out / "hardware_table.md").write_text(text + "\n")
     figure(results, out / "hardware.png")
     print(text)
 

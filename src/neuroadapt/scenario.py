@@ -392,9 +392,10 @@ def set_path(data: dict, path: str, value: Any) -> None:
             raise ScenarioError(f"field path {path!r}: {'.'.join(keys[:i + 1])!r} is a value, not a section")
         node = nxt
     if keys == ["controller", "kind"] and node.get("kind") != value:
-        # a new kind starts from that kind's defaults (keep the variant if it has one)
+        # a new kind starts from that kind's defaults (keep the variant if it has one, and
+        # the sample period: it belongs to the hardware the law runs on, not to the law)
         cls = ctl.KINDS.get(value) if isinstance(value, str) else None
-        keep = {k: node[k] for k in ("variant",) if k in node and cls is not None and k in cls.model_fields}
+        keep = {k: node[k] for k in ("variant", "period") if k in node and cls is not None and k in cls.model_fields}
         node.clear()
         node.update(keep)
     node[keys[-1]] = _plain(value)

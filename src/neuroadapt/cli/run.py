@@ -128,6 +128,8 @@ def compare_scenarios(spec: str, controllers: list[tuple[str, str | None]], sets
             c = {"kind": kind}
             if kind in _NN and base_variant is not None:
                 c["variant"] = base_variant
+            if base.controller.period is not None:  # the hardware's sample period, for every law
+                c["period"] = base.controller.period
         if variant is not None:
             c["variant"] = variant
         data["controller"] = c
