@@ -76,8 +76,8 @@ def _data_uri(path: Path) -> str:
 _CSS = """
 body { font-family: system-ui, sans-serif; max-width: 1200px; margin: 2em auto; padding: 0 1em; color: #222; }
 table { border-collapse: collapse; font-size: 0.8em; margin: 0.5em 0 1.5em; display: block; overflow-x: auto; }
-th, td { border: 1px solid #bbb; padding: 2px 6px; text-align: right; }
-th { background: #eee; } td:first-child, th:first-child { text-align: left; }
+th, td { border: 1px solid #bbb; padding: 2px 6px; text-align: left; }
+th { background: #eee; } td.num { text-align: right; font-variant-numeric: tabular-nums; }
 figure { margin: 1em 0; } figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.85em; color: #444; }
 pre { background: #f6f6f6; padding: 0.5em; font-size: 0.75em; overflow-x: auto; }
@@ -106,7 +106,7 @@ def to_html(blocks: list, folder: Path, title: str) -> str:
                 cells = []
                 for c in cols:
                     v = rp.fmt(r.get(c))
-                    cls = f' class="{v}"' if v in ("yes", "no") else ""
+                    cls = f' class="{v}"' if v in ("yes", "no") else (' class="num"' if _is_number(v) else "")
                     cells.append(f"<td{cls}>{esc(v)}</td>")
                 body.append("<tr>" + "".join(cells) + "</tr>")
             out.append(f"<table><thead><tr>{head}</tr></thead><tbody>{''.join(body)}</tbody></table>")
@@ -117,6 +117,14 @@ def to_html(blocks: list, folder: Path, title: str) -> str:
             out.append(f"<details><summary>{esc(b.title)}</summary><pre>{esc(b.text)}</pre></details>")
     out.append("</body></html>")
     return "\n".join(out) + "\n"
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def _inline(text: str) -> str:
