@@ -51,6 +51,7 @@ class Code:
 
 
 def to_markdown(blocks: list) -> str:
+    """Render blocks as GitHub-flavoured Markdown (figures linked by relative path)."""
     out = []
     for b in blocks:
         if isinstance(b, Heading):
@@ -69,6 +70,7 @@ def to_markdown(blocks: list) -> str:
 
 
 def _data_uri(path: Path) -> str:
+    """The file as a base64 ``data:`` URI (PNG, GIF or SVG)."""
     mime = {".png": "image/png", ".gif": "image/gif", ".svg": "image/svg+xml"}[path.suffix]
     return f"data:{mime};base64," + base64.b64encode(path.read_bytes()).decode("ascii")
 
@@ -86,6 +88,8 @@ pre { background: #f6f6f6; padding: 0.5em; font-size: 0.75em; overflow-x: auto; 
 
 
 def to_html(blocks: list, folder: Path, title: str) -> str:
+    """Render blocks as one self-contained HTML page; images are read from ``folder``
+    and embedded as ``data:`` URIs."""
     esc = html.escape
     out = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
            '<meta name="viewport" content="width=device-width, initial-scale=1">',
@@ -185,6 +189,7 @@ _VERSION_PACKAGES = ("neuroadapt", "numpy", "numba", "scipy", "pydantic", "matpl
 
 
 def software_versions() -> list[dict]:
+    """Python, the platform and the installed versions of the packages the study uses."""
     rows = [{"software": "python", "version": platform.python_version()},
             {"software": "platform", "version": platform.platform()}]
     for name in _VERSION_PACKAGES:
@@ -236,6 +241,7 @@ def _key_findings(ver: list[dict]) -> list[str]:
 
 
 def _scale_41(t41: list[dict]) -> str:
+    """How far the thesis's absolute RMS values are from ours (a measured range)."""
     q = [r["thesis_rms_e"] / r["rms_e"] for r in t41 if r["thesis_rms_e"] is not None]
     return (f"The thesis's RMS values are {min(q):.3g}–{max(q):.3g} times ours: its absolute numbers use a "
             "scale or convention that the thesis does not state, so only the ranking and the ratios are compared "
@@ -243,6 +249,7 @@ def _scale_41(t41: list[dict]) -> str:
 
 
 def build(out: Path, study, t41, t51, ver, figures: dict[str, str], summary: dict) -> list:
+    """The report's blocks, from the study's tables, verdicts, figures and run times."""
     R = study.results
     poles = R["1link-state_feedback"].info.get("closed_loop_poles")
     pole_text = ", ".join(f"{re:.4g} {'+' if im >= 0 else '−'} j{abs(im):.4g}" for re, im in poles) if poles else "—"
