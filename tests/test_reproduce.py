@@ -198,3 +198,18 @@ def test_out_is_a_file(tmp_path):
     result = CliRunner().invoke(app, ["reproduce", "thesis", "--out", str(f)])
     assert result.exit_code == 2
     assert "--out" in result.output and f.read_text() == "x"
+
+
+def test_one_link_runs_as_the_report_states():
+    """The report says: path q_d = 2.5 + 1.2 sin t, inverse deadzone on; check the runs."""
+    import neuroadapt as na
+
+    for case in rp.CASES:
+        if case.preset != "thesis-1link":
+            continue
+        s = case.scenario().with_overrides({"simulation.horizon": 0.5, "simulation.dt": 1e-3})
+        assert s.actuator.inverse.enabled
+        res = na.simulate(s)
+        np.testing.assert_allclose(res.q_des[:, 0], 2.5 + 1.2 * np.sin(res.t), atol=1e-12)
+        # the command u is the inverse deadzone of τ (3.2)
+        np.testing.assert_allclose(res.u, na.actuators.inverse_deadzone(res.tau, 0.4, -0.18), atol=1e-12)
