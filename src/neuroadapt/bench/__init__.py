@@ -1,0 +1,70 @@
+r"""Benchmark suite: neuroadapt's compiled RK4 against the loops a user would write by hand.
+
+``python -m neuroadapt.bench`` or ``neuroadapt bench`` runs, in one process and one run,
+interleaved (A B C D A B C D …) with medians of ``reps`` ≥ 5 timed repetitions after one
+warm-up, for each case (thesis two-link arm, 10 s, dt = 1e-4, 100 000 RK4 steps):
+
+* ``mlnn-thesis`` — MLNN block as written (136 states, spectral norms),
+* ``mlnn-corrected`` — MLNN with σ(1 − σ), σ-modification, Frobenius norms,
+* ``adaptive`` — classical adaptive (AdaptiveController block, 11 states),
+
+the implementations
+
+* ``neuroadapt`` — :func:`neuroadapt.simulate` (compiled fixed-step RK4, every step
+  recorded, metrics accumulated in the kernel);
+* ``scipy`` — the closed loop as a plain numpy right-hand side
+  (:mod:`neuroadapt.bench.baselines`, an independent transcription of the thesis
+  blocks A.5–A.8) integrated by ``scipy.integrate.solve_ivp`` (RK45, rtol 1e-6,
+  atol 1e-8, ``t_eval`` = the same grid);
+* ``python-control`` — the same right-hand side as a ``control.nlsys`` simulated by
+  ``control.input_output_response`` (same solver settings);
+* ``python-rk4`` — a plain-Python fixed-step RK4 loop on the same right-hand side, run
+  over a short horizon and scaled linearly to the full number of steps.
+
+Before any time is reported, every implementation's ISE = ∫‖e‖² dt and
+ITAE = ∫ t ‖e‖₁ dt (trapezoidal rule on the common grid) must agree with neuroadapt's:
+to ``RTOL_FIXED`` = 1e-9 relative for the fixed-step RK4 loop (same method, same step,
+so only rounding differs) and to ``RTOL_ADAPTIVE`` = 1e-4 relative for the adaptive
+RK45 runs (rtol 1e-6 on the states; measured differences ≈ 1e-6 – 1e-5).  If any
+disagrees the bench stops with a non-zero exit.
+
+Flop count per RK4 step (two-link arm, n = 2 joints, one flop = one +, −, ×, ÷ or √;
+sin, cos, exp counted separately as "transcendentals" and also as one flop each):
+
+* RK4 combination: three stage inputs x + h k (2 n_x each) and the update
+  x + dt/6 (k₁ + 2k₂ + 2k₃ + k₄) (7 n_x): ``13 n_x``; accumulators ≈ 30.
+* per right-hand-side evaluation (×4 per step), shared part ``≈ 120`` flops + 12
+  transcendentals: reference (5.50) (2 joints: sin, cos, 8 flops), e and ė (4),
+  r (4), inverse deadzone and deadzone with sinusoidal widths (2 sin per joint,
+  ≈ 20), PLANT forward dynamics (2 × 2 closed-form solve, ≈ 30, sin, cos), the
+  regressor Y(q, q̇, q̇_r, q̈_r) (≈ 30, sin, cos) and f_rigid = Y θ (20).
+* adaptive law: f̂ = Y θ̂ (28), τ (4), leakage σ‖e‖ (4 + √), θ̂̇ = Γ Yᵀ r − Γ ℓ θ̂
+  (7 × 6 = 42): ``≈ 80``.
+* MLNN law (L = 10 hidden units, X of 11 entries): A = V̂ᵀX (2·11·10 = 220), σ and
+  σ' (L exp, 5 L = 50), f̂ = Ŵᵀσ̂ (2·11·2 = 44), τ with the robust terms (≈ 20),
+  Ŵ̇ and Ŵr (2·11 + 2·22 + 44 = 110), V̂̇ (3·11·10 = 330): ``≈ 775`` + L exp;
+  ‖Ŵ‖ (11 × 2, closed form 2×2 Gram): 76.
+  Thesis variant: ‖V̂‖₂ by one certified Rayleigh-quotient step
+  (:func:`neuroadapt._kernels.controllers.spectral_norm`): Gram VᵀV 2·55·11 = 1 210,
+  two Rayleigh quotients 2·2k² = 400, LU of G − ρI ≈ 2k³/3 + k²/2 ≈ 715, Cholesky
+  certificate ≈ k³/3 + k²/2 ≈ 385: ``≈ 2 700``.  Corrected variant: Frobenius
+  norms 2·110 + 2·22 = 264 (replacing the 76 and the 2 700) and σ-modification
+  2·(22 + 110) = 264.
+
+Per step: adaptive 13·11 + 30 + 4·(120 + 80) ≈ 970 flops; MLNN thesis
+13·136 + 30 + 4·(120 + 775 + 76 + 2 700) ≈ 16 500; MLNN corrected
+13·136 + 30 + 4·(120 + 775 + 264 + 264) ≈ 7 500.  These are the counts
+:func:`flops_per_step` returns; GFLOP/s = flops/step × steps / seconds.
+
+The bench also measures the spectral norm alone (µs per call on the recorded V̂(t) of
+the thesis run, warm-started as in the kernel, against ``numpy.linalg.norm(·, 2)``), the
+batched kernel (:func:`neuroadapt.simulate_batch`, 256 MLNN scenarios) against single
+runs, and (full mode) the wall time of ``neuroadapt run thesis-2link --json`` in a new
+process, cold (empty kernel cache) and warm.
+"""
+
+from __future__ import annotations
+
+from .core import CASES, flops_per_step, main, run_bench
+
+__all__ = ["CASES", "flops_per_step", "main", "run_bench"]

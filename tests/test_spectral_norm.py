@@ -1,0 +1,138 @@
+"""The kernel's spectral norm (SPEC row 7) against ``numpy.linalg.norm(·, 2)`` (LAPACK SVD).
+
+The method (certified Rayleigh-quotient iteration, warm-started) promises a relative
+error ≤ 32 k ε for any start vector; these tests hold it to 64 k ε on random,
+structured and adversarial matrices, cold and warm, and along slowly varying
+sequences like the ones a run produces — including a crossing of the two largest
+singular values, the hardest case for a warm start.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from neuroadapt._kernels.controllers import spectral_norm
+
+EPS = np.finfo(float).eps
+
+
+def _norm(A, v=None):
+    A = np.ascontiguousarray(A, dtype=float)
+    k = A.shape[1]
+    v = np.zeros(k) if v is None else np.array(v, dtype=float)
+    s = np.zeros(2 * k * k + k)
+    return spectral_norm(A, v, s), v
+
+
+def _tol(A):
+    return 64 * A.shape[1] * EPS
+
+
+def _with_singular_values(m, k, sv, seed):
+    rng = np.random.default_rng(seed)
+    U, _ = np.linalg.qr(rng.normal(size=(m, m)))
+    V, _ = np.linalg.qr(rng.normal(size=(k, k)))
+    S = np.zeros((m, k))
+    S[:len(sv), :len(sv)] = np.diag(sv)
+    return U @ S @ V.T
+
+
+@pytest.mark.parametrize("shape", [(11, 10), (11, 2), (11, 1), (3, 3), (10, 11), (30, 20), (5, 4)])
+@pytest.mark.parametrize("seed", range(5))
+def test_random_cold_start(shape, seed):
+    A = np.random.default_rng(seed).normal(size=shape)
+    got, _ = _norm(A)
+    exact = np.linalg.norm(A, 2)
+    assert abs(got - exact) <= _tol(A) * exact
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_random_warm_starts(seed):
+    """Any start vector — random, the true top vector, the second one — gives σ₁."""
+    rng = np.random.default_rng(100 + seed)
+    A = rng.uniform(-0.1, 0.1, (11, 10))
+    exact = np.linalg.norm(A, 2)
+    _, _, Vt = np.linalg.svd(A)
+    for v in (rng.normal(size=10), Vt[0], Vt[1], Vt[-1], Vt[1] + 1e-9 * Vt[0]):
+        got, v_out = _norm(A, v)
+        assert abs(got - exact) <= _tol(A) * exact
+        # the warm vector comes back as the top right singular vector
+        assert abs(abs(v_out @ Vt[0]) - 1.0) < 1e-8
+
+
+@pytest.mark.parametrize("gap", [1e-1, 1e-4, 1e-8, 1e-12, 0.0])
+@pytest.mark.parametrize("start", ["cold", "second", "top"])
+def test_near_equal_top_singular_values(gap, start):
+    sv = [1.0, 1.0 - gap, 0.5, 0.3, 0.1]
+    A = _with_singular_values(11, 10, sv, seed=7)
+    _, _, Vt = np.linalg.svd(A)
+    v = {"cold": None, "second": Vt[1], "top": Vt[0]}[start]
+    got, _ = _norm(A, v)
+    assert abs(got - 1.0) <= _tol(A)
+
+
+@pytest.mark.parametrize("case", ["zero", "rank1", "repeated", "identity_block", "huge", "tiny", "one_row"])
+def test_adversarial(case):
+    rng = np.random.default_rng(3)
+    if case == "zero":
+        A = np.zeros((11, 10))
+    elif case == "rank1":
+        A = np.outer(rng.normal(size=11), rng.normal(size=10))
+    elif case == "repeated":
+        A = _with_singular_values(11, 10, [2.0] * 10, seed=1)
+    elif case == "identity_block":
+        A = np.vstack([np.eye(10), np.zeros((1, 10))])
+    elif case == "huge":
+        A = 1e60 * rng.normal(size=(11, 10))
+    elif case == "tiny":
+        A = 1e-60 * rng.normal(size=(11, 10))
+    else:
+        A = rng.normal(size=(1, 10))
+    exact = np.linalg.norm(A, 2)
+    for v in (None, rng.normal(size=10)):
+        got, _ = _norm(A, v)
+        assert abs(got - exact) <= _tol(A) * exact
+        assert np.isfinite(got)
+
+
+def test_sequence_with_crossing_top_singular_values():
+    """A(t) = U diag(s(t)) Vᵀ with s₁ and s₂ crossing at t = 0.5: warm start carried along."""
+    rng = np.random.default_rng(11)
+    U, _ = np.linalg.qr(rng.normal(size=(11, 11)))
+    V, _ = np.linalg.qr(rng.normal(size=(10, 10)))
+    v = np.zeros(10)
+    s = np.zeros(210)
+    worst = 0.0
+    for t in np.linspace(0.0, 1.0, 2001):
+        sv = np.array([1.0 + 0.2 * t, 1.2 - 0.2 * t, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.05])
+        S = np.zeros((11, 10))
+        S[:10, :10] = np.diag(sv)
+        A = np.ascontiguousarray(U @ S @ V.T)
+        got = spectral_norm(A, v, s)
+        exact = np.linalg.norm(A, 2)
+        worst = max(worst, abs(got - exact) / exact)
+    assert worst <= 64 * 10 * EPS
+
+
+def test_deterministic():
+    A = np.random.default_rng(5).normal(size=(11, 10))
+    v0 = np.random.default_rng(6).normal(size=10)
+    a, va = _norm(A, v0)
+    b, vb = _norm(A, v0)
+    assert a == b
+    assert np.array_equal(va, vb)
+
+
+def test_in_the_mlnn_run():
+    """Along a thesis-variant MLNN run, the kernel's norms of V̂(t) equal numpy's."""
+    import neuroadapt as na
+    from neuroadapt.bench._jit import spectral_norms
+
+    s = na.preset("thesis-2link", controller="mlnn", variant="thesis",
+                  overrides={"simulation.horizon": 0.2, "simulation.stride": 20})
+    Vs = np.ascontiguousarray(na.simulate(s).states["V_hat"])
+    out = np.empty(Vs.shape[0])
+    spectral_norms(Vs, out)
+    exact = np.array([np.linalg.norm(V, 2) for V in Vs])
+    assert np.max(np.abs(out - exact) / exact) <= 64 * 10 * EPS
