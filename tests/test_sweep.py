@@ -276,3 +276,14 @@ def test_pareto_front():
     y = np.array([5.0, 3.0, 1.0, 4.0, 9.0])
     assert list(pareto_front(x, y)) == [4, 0, 1, 2]
     assert math.isfinite(float(x[pareto_front(x, y)].sum()))
+
+
+@pytest.mark.parametrize("opts,needle", [(["--scheduler", "udp://x"], "--scheduler"),
+                                         (["--scheduler", "local:0"], "local:N"),
+                                         (["--workers", "0"], "--workers")])
+def test_bad_execution_options_exit_2(tmp_path, opts, needle):
+    f = write_toml(tmp_path / "s.toml", definition(samples=1, params=PARAMS[:1]))
+    r = runner.invoke(app, ["sweep", str(f), "--out", str(tmp_path / "o"), "--no-progress", *opts])
+    assert r.exit_code == 2, r.output
+    assert needle in said(r)
+    assert not (tmp_path / "o").exists()

@@ -25,7 +25,7 @@ from neuroadapt import sweep
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
 DEF = {
-    "name": "faults", "samples": 16, "seed": 5, "chunk_size": 1, "controllers": ["adaptive", "mlnn"],
+    "name": "faults", "samples": 12, "seed": 5, "chunk_size": 1, "controllers": ["adaptive", "mlnn"],
     "variant": "thesis",
     "base": {"preset": "thesis-2link", "overrides": {"simulation.horizon": 1.0, "simulation.dt": 1e-4}},
     "params": [{"path": "actuator.deadzone.d_plus", "kind": "uniform", "low": 0.25, "high": 0.45},

@@ -191,7 +191,7 @@ class Plan:
     def payload(self) -> dict:
         """Everything a worker needs, as plain data (for any process or machine)."""
         d = self.definition
-        return {"seed": d.seed, "chunk_size": d.chunk_size, "samples": d.samples,
+        return {"seed": d.seed, "chunk_size": d.chunk_size, "samples": d.samples, "kernels": _source_hash(),
                 "params": [p.model_dump(mode="json") for p in d.params],
                 "controllers": [{"label": c.name, "kind": c.kind, "variant": getattr(self.bases[c.name].controller, "variant", None)}
                                 for c in d.controllers],
@@ -289,7 +289,11 @@ def run_chunk(payload: dict, k: int) -> list[dict]:
     """Rows of chunk ``k`` (samples ``k·chunk_size …``), one per sample × controller.
 
     A pure function of ``payload`` and ``k``: the same rows on any worker, in any order.
+    A worker whose kernel sources differ from the driver's refuses (its rows could differ).
     """
+    if payload["kernels"] != _source_hash():
+        raise RuntimeError(f"this worker's neuroadapt kernels ({_source_hash()}) differ from the driver's "
+                           f"({payload['kernels']}); install the same neuroadapt on every worker")
     params = _ADAPTER.validate_python(payload["params"])
     bases = {name: Scenario.from_dict(b) for name, b in payload["bases"].items()}
     cs = payload["chunk_size"]
@@ -447,24 +451,35 @@ def _local(payload: dict, todo: list[int], workers: int, done: Callable[[int, li
             done(futs[f], f.result())
 
 
+def parse_scheduler(scheduler: str) -> tuple[str, int | None]:
+    """``"local"`` / ``"local:N"`` → ``("local", N)``; ``"tcp://HOST:PORT"`` → ``("tcp", None)``."""
+    if scheduler == "local" or scheduler.startswith("local:"):
+        n = scheduler.partition(":")[2]
+        if n and not (n.isdigit() and int(n) >= 1):
+            raise ScenarioError(f"--scheduler {scheduler!r}: expected local:N with N >= 1 workers")
+        return "local", int(n) if n else None
+    if scheduler.startswith("tcp://") and len(scheduler) > len("tcp://"):
+        return "tcp", None
+    raise ScenarioError(f"--scheduler {scheduler!r}: expected tcp://HOST:PORT or local:N")
+
+
 def _dask(payload: dict, todo: list[int], scheduler: str, workers: int | None, digest: str,
           done: Callable[[int, list[dict]], None]) -> None:
     from dask.distributed import Client, LocalCluster, as_completed
 
     cluster = None
-    if scheduler == "local" or scheduler.startswith("local:"):
-        n = scheduler.partition(":")[2]
-        if n and not (n.isdigit() and int(n) >= 1):
-            raise ScenarioError(f"--scheduler {scheduler!r}: expected local:N with N >= 1 workers")
-        n_workers = int(n) if n else (workers or os.cpu_count() or 1)
+    kind, n = parse_scheduler(scheduler)
+    if kind == "local":
         # one compute lane per worker process: numba's threads too (results do not depend on it)
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               host="127.0.0.1", dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"})
+        cluster = LocalCluster(n_workers=n or workers or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, host="127.0.0.1", dashboard_address=None,
+                               env={"NUMBA_NUM_THREADS": "1"})
         client = Client(cluster)
-    elif scheduler.startswith("tcp://"):
-        client = Client(scheduler, timeout="30s")
     else:
-        raise ScenarioError(f"--scheduler {scheduler!r}: expected tcp://HOST:PORT or local:N")
+        try:
+            client = Client(scheduler, timeout="30s")
+        except (OSError, TimeoutError) as err:
+            raise ScenarioError(f"--scheduler {scheduler!r}: cannot reach the Dask scheduler ({err})") from None
     try:
         futs = {client.submit(run_chunk, payload, k, key=f"neuroadapt-sweep-{digest}-{k}", retries=3): k
                 for k in todo}
@@ -516,8 +531,8 @@ def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str
     """
     if workers is not None and workers < 1:
         raise ScenarioError(f"--workers {workers}: must be >= 1")
-    if scheduler is not None and not (scheduler == "local" or scheduler.startswith(("local:", "tcp://"))):
-        raise ScenarioError(f"--scheduler {scheduler!r}: expected tcp://HOST:PORT or local:N")
+    if scheduler is not None:
+        parse_scheduler(scheduler)
     out = Path(out)
     p = plan(d, folder, match=False)
     p = _open_dir(p, out)

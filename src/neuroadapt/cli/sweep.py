@@ -39,7 +39,7 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
                  "processes on loopback). Default: this machine through simulate_batch.")] = None,
         workers: Annotated[Optional[int], typer.Option(
             help="Local worker processes (default 1: simulate_batch uses the cores), or the "
-                 "LocalCluster size for --scheduler local.")] = None,
+                 "LocalCluster size for --scheduler local; ignored with tcp://.")] = None,
         progress: Annotated[bool, typer.Option(help="Progress bar on stderr.")] = True) -> None:
     """Run a sweep, or resume it in the same --out folder (finished chunks are kept)."""
     from .. import sweep as sw
