@@ -19,6 +19,8 @@ optuna = pytest.importorskip("optuna")
 
 from test_tune import PID_1LINK, POOR  # noqa: E402
 
+from neuroadapt import tune as T  # noqa: E402
+
 URL = os.environ.get("NEUROADAPT_TEST_PG_URL",
                      "postgresql://neuroadapt:neuroadapt@127.0.0.1:5432/neuroadapt_test")
 
@@ -35,7 +37,7 @@ def pg_url():
             pytest.fail(f"{reason}; in CI scripts/ci-services.sh must start it")
         print(f"SKIP: {reason}")
         pytest.skip(reason)
-    return URL
+    return T.storage_url(URL)
 
 
 def _cli(*args):
@@ -63,7 +65,8 @@ def test_two_workers_share_one_study_on_postgresql(tmp_path, pg_url):
         trials = optuna.load_study(study_name=name, storage=pg_url).get_trials()
         numbers = [tr.number for tr in trials]
         assert numbers == list(range(len(trials)))  # every trial recorded once
-        assert all(tr.state.name == "COMPLETE" for tr in trials)
+        # finished, or failed on a constraint; none left running or interrupted
+        assert all(T.counted(tr) for tr in trials), [(tr.number, tr.state.name, tr.user_attrs) for tr in trials]
         # each worker stops when the study holds n; both may finish one more at the end
         assert n <= len(trials) <= n + 1
         workers = {tr.user_attrs["worker"] for tr in trials}

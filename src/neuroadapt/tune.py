@@ -63,6 +63,7 @@ from __future__ import annotations
 import math
 import os
 import socket
+import time
 import tomllib
 import warnings
 from dataclasses import dataclass
@@ -440,6 +441,15 @@ def default_storage(out: Path) -> str:
     return f"sqlite:///{Path(out).resolve() / 'study.db'}"
 
 
+def storage_url(url: str) -> str:
+    """The SQLAlchemy URL for ``url``: a bare ``postgresql://`` gets the psycopg2 driver
+    (SQLAlchemy ≥ 2.1 would otherwise pick psycopg 3, which is not a dependency)."""
+    for bare in ("postgresql://", "postgres://"):
+        if url.startswith(bare):
+            return "postgresql+psycopg2://" + url[len(bare):]
+    return url
+
+
 def _is_sqlite(url: str) -> bool:
     return url.startswith("sqlite:")
 
@@ -458,7 +468,7 @@ def open_study(t: Tuning, storage: str, study_name: str | None = None):
     try:
         with warnings.catch_warnings():  # the heartbeat arguments are marked experimental
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            store = optuna.storages.RDBStorage(storage, heartbeat_interval=10, grace_period=60,
+            store = optuna.storages.RDBStorage(storage_url(storage), heartbeat_interval=10, grace_period=60,
                                                engine_kwargs=_engine_kwargs(storage))
     except Exception as err:  # bad URL, unreachable server, missing driver
         raise TuneFileError(f"--storage {_redact(storage)!r}: cannot open the study storage: "
@@ -497,12 +507,50 @@ def _alive(pid: int) -> bool:
     return True
 
 
+def _tagging(inner, wid: str):
+    """``inner`` wrapped so that a new trial records its worker (user attribute ``worker``)
+    in ``before_trial``, which optuna calls right after it creates the trial in the
+    storage, before any sampling."""
+    import optuna
+
+    class Tagging(optuna.samplers.BaseSampler):
+        def __init__(self):
+            self.inner = inner
+
+        def before_trial(self, study, trial):
+            study._storage.set_trial_user_attr(trial._trial_id, "worker", wid)
+            self.inner.before_trial(study, trial)
+
+        def infer_relative_search_space(self, study, trial):
+            return self.inner.infer_relative_search_space(study, trial)
+
+        def sample_relative(self, study, trial, search_space):
+            return self.inner.sample_relative(study, trial, search_space)
+
+        def sample_independent(self, study, trial, param_name, param_distribution):
+            return self.inner.sample_independent(study, trial, param_name, param_distribution)
+
+        def after_trial(self, study, trial, state, values):
+            self.inner.after_trial(study, trial, state, values)
+
+        def reseed_rng(self):
+            self.inner.reseed_rng()
+
+    return Tagging()
+
+
+#: How long a RUNNING trial without a ``worker`` attribute may stay so before it is
+#: taken for one whose worker was killed between creating it and tagging it.
+UNTAGGED_GRACE_S = 3.0
+
+
 def recover_interrupted(study) -> list[int]:
     """Fail the RUNNING trials left by a killed worker of this host; returns their numbers.
 
-    Every trial records its worker (``host:pid``) as the user attribute ``worker`` when
-    it starts.  A RUNNING trial whose worker is on this host and whose process no longer
-    exists can never finish: it is set to FAIL with ``interrupted`` = the reason, does
+    Every trial records its worker (``host:pid``) as the user attribute ``worker`` when it
+    is created (see :func:`_tagging`).  A RUNNING trial whose worker is on this host and
+    whose process no longer exists, or that is still untagged after
+    :data:`UNTAGGED_GRACE_S`, can never finish: it is set to FAIL with ``interrupted`` = the reason, does
     not count towards ``--trials``, and its point is sampled anew.  Trials of workers on
     other hosts are left to the storage heartbeat.
     """
@@ -510,10 +558,21 @@ def recover_interrupted(study) -> list[int]:
 
     host = socket.gethostname()
     done = []
-    for tr in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,)):
+    running = (optuna.trial.TrialState.RUNNING,)
+    deadline = time.monotonic() + UNTAGGED_GRACE_S
+    untagged = [tr for tr in study.get_trials(deepcopy=False, states=running) if "worker" not in tr.user_attrs]
+    while untagged and time.monotonic() < deadline:  # a live worker tags its trial within ms
+        time.sleep(0.1)
+        ids = {tr._trial_id for tr in untagged}
+        untagged = [tr for tr in study.get_trials(deepcopy=False, states=running)
+                    if tr._trial_id in ids and "worker" not in tr.user_attrs]
+    orphans = {tr._trial_id for tr in untagged}
+    for tr in study.get_trials(deepcopy=False, states=running):
         w = tr.user_attrs.get("worker", "")
         h, _, pid = w.rpartition(":")
-        if h != host or not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
+        if tr._trial_id in orphans:
+            w = "(unknown: killed before it recorded itself)"
+        elif h != host or not pid.isdigit() or int(pid) == os.getpid() or _alive(int(pid)):
             continue
         study._storage.set_trial_user_attr(tr._trial_id, "interrupted",
                                            f"worker {w} ended while the trial was running; failed on resume")
@@ -555,7 +614,8 @@ def optimize(t: Tuning, storage: str, n_trials: int | None = None, study_name: s
 
     study = open_study(t, storage, study_name)
     recover_interrupted(study)
-    study.sampler = make_sampler(t, study, storage)
+    wid = worker_id()
+    study.sampler = _tagging(make_sampler(t, study, storage), wid)
     if t.spec.study.pruner == "median":
         study.pruner = optuna.pruners.MedianPruner(n_startup_trials=5, n_warmup_steps=1)
     else:
@@ -564,10 +624,8 @@ def optimize(t: Tuning, storage: str, n_trials: int | None = None, study_name: s
     for p in t.params:
         study.set_user_attr("param:" + p.name, {"path": p.path, "index": p.index, "low": p.low,
                                                 "high": p.high, "log": p.log})
-    wid = worker_id()
 
     def objective(trial):
-        trial.set_user_attr("worker", wid)
         values = {p.name: trial.suggest_float(p.name, p.low, p.high, log=p.log) for p in t.params}
         scenario = apply(t.base, t.params, values)
 
