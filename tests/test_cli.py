@@ -242,6 +242,8 @@ def test_compare_tables_and_figures(tmp_path):
     assert rows[0]["rms_est_error"] == ""  # PID estimates nothing
     md = (out / "comparison.md").read_text()
     assert md.count("\n| pid |") == 1 and "| mlnn | thesis |" in md and "ise [rad² s]" in md
+    # SPEC §7: K + c_v v̄² + c_w w̄² = 5 + 5·4 + 5·9 for the MLNN against K = 5
+    assert "adaptive 5, mlnn/thesis ≥ 70" in md
     assert sorted(p.name for p in (out / "scenarios").iterdir()) == ["adaptive.toml", "mlnn-thesis.toml", "pid.toml"]
     assert na.Scenario.from_toml(out / "scenarios" / "pid.toml").controller.kind == "pid"
     assert_images(out / "figures", ["tracking", "error_norm", "filtered_error_norm", "torque"])

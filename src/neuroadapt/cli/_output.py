@@ -67,7 +67,7 @@ def compare_rows(metrics: dict[str, dict], scales: dict[str, dict] | None) -> li
 
 
 #: The columns shown in the terminal (the files have all of :data:`COMPARE_COLUMNS`).
-TERMINAL_COLUMNS = ("effort_scale", "ise", "itae", "rms_e", "raw_ise", "raw_itae", "rms_tau", "max_tau", "tv_u")
+TERMINAL_COLUMNS = ("effort_scale", "ise", "itae", "raw_ise", "raw_itae", "rms_e", "rms_tau")
 
 
 def compare_table(rows: list[dict], title: str) -> Table:
@@ -75,7 +75,7 @@ def compare_table(rows: list[dict], title: str) -> Table:
     table = Table(title=title, title_justify="left", caption="units: " + ", ".join(
         f"{k} {METRIC_UNITS[k]}" for k in TERMINAL_COLUMNS if k in METRIC_UNITS), caption_justify="left")
     keys = [k for k in TERMINAL_COLUMNS if k in rows[0]]
-    table.add_column("controller")
+    table.add_column("controller", no_wrap=True)
     for k in keys:
         table.add_column("scale" if k == "effort_scale" else k, justify="right")
     for row in rows:
@@ -84,7 +84,27 @@ def compare_table(rows: list[dict], title: str) -> Table:
     return table
 
 
-def compare_markdown(rows: list[dict], title: str) -> str:
+def gain_note(scenarios: dict) -> str | None:
+    """The SPEC §7 caveat: the MLNN's robust terms raise its effective gain on r.
+
+    For the MLNN the gain on r is at least K + c_v v̄² + c_w w̄² (the norms of V̂, Ŵ only add
+    to it); for the adaptive, composite and SLNN laws it is K.
+    """
+    gains = {}
+    for label, s in scenarios.items():
+        c = s.controller
+        if c.kind == "mlnn":
+            gains[label] = c.K + c.c_v * c.v_bar ** 2 + c.c_w * c.w_bar ** 2
+        elif c.kind in ("adaptive", "composite", "slnn"):
+            gains[label] = c.K
+    if not any(s.controller.kind == "mlnn" for s in scenarios.values()) or len(gains) < 2:
+        return None
+    listed = ", ".join(f"{k} {'≥ ' if scenarios[k].controller.kind == 'mlnn' else ''}{g:g}" for k, g in gains.items())
+    return (f"Unequal gains: the effective feedback gain on r is {listed} (MLNN: K + c_v v̄² + c_w w̄², "
+            "its robust terms); compare error beside effort, or use --match-effort.")
+
+
+def compare_markdown(rows: list[dict], title: str, note: str | None = None) -> str:
     """The comparison as a GitHub-flavoured Markdown table (units in the header)."""
     keys = list(rows[0])
     head = [f"{k} [{METRIC_UNITS[k]}]" if k in METRIC_UNITS else k for k in keys]
@@ -94,6 +114,8 @@ def compare_markdown(rows: list[dict], title: str) -> str:
     lines += ["", "ise, iae, itae: true integrals over [0, T]; raw_*: the thesis's convention, plain sums "
               "over the samples (no dt); rms_*: over the samples (4.29); effort: rms_tau, max_tau, "
               "int_tau2 = ∫‖τ‖² dt, tv_u = total variation of the command u."]
+    if note:
+        lines += ["", note]
     if "effort_scale" in keys:
         lines.append("effort_scale: the factor applied to each controller's feedback gains so that its RMS "
                      "torque matches the target (neuroadapt.effort.match_effort).")

@@ -156,7 +156,7 @@ def compare(spec: SpecArg,
     from .. import effort
     from ..errors import SimulationDiverged
     from ..simulate import simulate
-    from ._output import compare_csv, compare_markdown, compare_rows, compare_table
+    from ._output import compare_csv, compare_markdown, compare_rows, compare_table, gain_note
 
     with handle_errors():
         scenarios = compare_scenarios(spec, _parse_controllers(controllers), sets)
@@ -183,12 +183,13 @@ def compare(spec: SpecArg,
         first = next(iter(scenarios.values()))
         title = (f"{first.name.split('/')[0]}: {first.simulation.horizon:g} s, dt = {first.simulation.dt:g} s"
                  + (f", effort-matched to RMS τ = {match_effort:g} N m" if scales is not None else ""))
+        note = gain_note(scenarios)
         if out is not None:
             with err_console.status(f"writing {out}"), output_dir(out) as tmp:
                 from ..io import _json_ready
                 from ._output import write_overlays
 
-                (tmp / "comparison.md").write_text(compare_markdown(rows, title))
+                (tmp / "comparison.md").write_text(compare_markdown(rows, title, note))
                 (tmp / "comparison.csv").write_text(compare_csv(rows))
                 doc = {"title": title, "metrics": metrics, **({"effort": scales} if scales is not None else {})}
                 (tmp / "metrics.json").write_text(json.dumps(_json_ready(doc), indent=2, allow_nan=False) + "\n")
@@ -202,6 +203,8 @@ def compare(spec: SpecArg,
             sys.stdout.write(json.dumps(_json_ready({"title": title, "rows": rows}), allow_nan=False) + "\n")
             return
         console.print(compare_table(rows, title))
+        if note:
+            console.print(note, highlight=False)
         if out is not None:
             console.print(f"wrote {out}/: comparison.md, comparison.csv, metrics.json, scenarios/, figures/")
 
