@@ -10,8 +10,6 @@ import pytest
 import neuroadapt as na
 from neuroadapt.sensors import quantise
 
-PID = dict(controller="pid")
-
 
 def run(controller="pid", variant=None, **over):
     return na.simulate(na.preset("thesis-2link", controller=controller, variant=variant, overrides=over))
@@ -140,3 +138,13 @@ def test_batch_equals_single_with_hardware_models():
         assert it.status == "ok"
         for k in ("ise", "raw_itae", "rms_tau", "tv_u", "theta_error_final"):
             assert it.metrics[k] == single[k], k
+
+
+def test_inactive_elements_leave_the_thesis_run_unchanged():
+    over = {"simulation.horizon": 1.0}
+    ref = run("adaptive", **over)
+    res = run("adaptive", **over, **{"actuator.chain": ["saturation", "deadband", "delay", "backlash"],
+                                     "actuator.saturation.u_max": 1e9, "actuator.deadband.width": 0.0,
+                                     "actuator.delay.delay": 0.0, "actuator.backlash.width": 0.0})
+    np.testing.assert_array_equal(res.q, ref.q)
+    np.testing.assert_array_equal(res.tau_in, ref.tau_in)

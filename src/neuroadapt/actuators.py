@@ -27,7 +27,7 @@ model (3.1); it is an extra element, the deadzone (3.1) stays where it is.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Literal
 
 import numpy as np
 from pydantic import Field
