@@ -84,7 +84,7 @@ def compare_table(rows: list[dict], title: str) -> Table:
     return table
 
 
-def gain_note(scenarios: dict) -> str | None:
+def gain_note(scenarios: dict, matched: bool = False) -> str | None:
     """The SPEC §7 caveat: the MLNN's robust terms raise its effective gain on r.
 
     For the MLNN the gain on r is at least K + c_v v̄² + c_w w̄² (the norms of V̂, Ŵ only add
@@ -100,6 +100,9 @@ def gain_note(scenarios: dict) -> str | None:
     if not any(s.controller.kind == "mlnn" for s in scenarios.values()) or len(gains) < 2:
         return None
     listed = ", ".join(f"{k} {'≥ ' if scenarios[k].controller.kind == 'mlnn' else ''}{g:g}" for k, g in gains.items())
+    if matched:
+        return (f"After effort matching the effective feedback gain on r is {listed} "
+                "(MLNN: K + c_v v̄² + c_w w̄², its robust terms).")
     return (f"Unequal gains: the effective feedback gain on r is {listed} (MLNN: K + c_v v̄² + c_w w̄², "
             "its robust terms); compare error beside effort, or use --match-effort.")
 

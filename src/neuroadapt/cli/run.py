@@ -66,7 +66,8 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None,
         from ._output import metrics_table
 
         console.print(metrics_table(result.metrics, f"{s.name}: {s.simulation.horizon:g} s, "
-                                                    f"{result.info['wall_time_s']:.2f} s wall"))
+                                                    f"{result.info['wall_time_s']:.2f} s wall"),
+                      width=None if console.is_terminal else 160)
         if out is not None:
             console.print(f"wrote {out}/: scenario.toml, metrics.json, timeseries.parquet, figures/")
 
@@ -183,7 +184,7 @@ def compare(spec: SpecArg,
         first = next(iter(scenarios.values()))
         title = (f"{first.name.split('/')[0]}: {first.simulation.horizon:g} s, dt = {first.simulation.dt:g} s"
                  + (f", effort-matched to RMS τ = {match_effort:g} N m" if scales is not None else ""))
-        note = gain_note(scenarios)
+        note = gain_note(scenarios, matched=scales is not None)
         if out is not None:
             with err_console.status(f"writing {out}"), output_dir(out) as tmp:
                 from ..io import _json_ready
@@ -202,7 +203,8 @@ def compare(spec: SpecArg,
 
             sys.stdout.write(json.dumps(_json_ready({"title": title, "rows": rows}), allow_nan=False) + "\n")
             return
-        console.print(compare_table(rows, title))
+        # a pipe or file gets the whole table; a terminal gets its own width
+        console.print(compare_table(rows, title), width=None if console.is_terminal else 160)
         if note:
             console.print(note, highlight=False)
         if out is not None:
