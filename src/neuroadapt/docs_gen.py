@@ -20,7 +20,6 @@ import types
 import typing
 from pathlib import Path
 
-import annotated_types as at
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
@@ -29,17 +28,19 @@ from . import scenario as sc
 
 DEFAULT_PATH = Path("docs") / "scenario.md"
 
-_BOUNDS = ((at.Gt, "gt", ">"), (at.Ge, "ge", "≥"), (at.Lt, "lt", "<"), (at.Le, "le", "≤"))
+_BOUNDS = (("Gt", "gt", ">"), ("Ge", "ge", "≥"), ("Lt", "lt", "<"), ("Le", "le", "≤"))
 
 
 def _bounds(metadata) -> list[str]:
+    """``["> 0", "≤ 200"]`` from pydantic's constraint metadata (annotated-types Gt, Ge, …)."""
     out = []
     for m in metadata:
-        for cls, attr, sym in _BOUNDS:
-            if isinstance(m, cls):
-                out.append(f"{sym} {getattr(m, attr):g}")
         if isinstance(m, FieldInfo):
             out += _bounds(m.metadata)
+            continue
+        for cls, attr, sym in _BOUNDS:
+            if type(m).__name__ == cls:
+                out.append(f"{sym} {getattr(m, attr):g}")
     return out
 
 
