@@ -365,8 +365,10 @@ def _open_dir(p: Plan, out: Path) -> Plan:
     if p.definition.match_effort is not None and not p.effort:
         bases, effort = _match(p.definition, p.bases)
         p = Plan(p.definition, bases, effort, p.digest)
-    (out / PARTS).mkdir(parents=True, exist_ok=True)
+    # the manifest first: a driver killed here leaves an empty folder or a resumable one
+    out.mkdir(parents=True, exist_ok=True)
     _atomic_write(mf, lambda f: f.write_text(json.dumps(_manifest(p), indent=1, sort_keys=True)))
+    (out / PARTS).mkdir(exist_ok=True)
     return p
 
 
@@ -536,6 +538,7 @@ def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str
     out = Path(out)
     p = plan(d, folder, match=False)
     p = _open_dir(p, out)
+    (out / PARTS).mkdir(exist_ok=True)
     for stale in (out / PARTS).glob(".chunk-*.tmp-*"):  # left by a killed run
         stale.unlink(missing_ok=True)
     finished = finished_chunks(out, p.n_chunks)
