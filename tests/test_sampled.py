@@ -148,3 +148,18 @@ def test_inactive_elements_leave_the_thesis_run_unchanged():
                                      "actuator.delay.delay": 0.0, "actuator.backlash.width": 0.0})
     np.testing.assert_array_equal(res.q, ref.q)
     np.testing.assert_array_equal(res.tau_in, ref.tau_in)
+
+
+def test_hardware_like_example_runs_as_documented():
+    from pathlib import Path
+
+    from neuroadapt.scenario import Scenario
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "hardware-like.toml"
+    s = Scenario.from_toml(path)
+    assert (s.controller.kind, s.controller.period, s.sensors.counts_per_rev) == ("mlnn", 1e-3, 4096)
+    assert s.actuator.chain == ["saturation", "backlash"]
+    res = na.simulate(s.with_overrides({"simulation.horizon": 0.5}))
+    assert np.max(np.abs(res.u - res.u[0])) > 0 and np.max(np.abs(res.tau_in)) <= 15.0
+    tau = res.tau[:-1].reshape(-1, 10, 2)
+    assert np.all(tau == tau[:, :1, :])  # 1 kHz ZOH on the 10 kHz grid
