@@ -10,6 +10,7 @@ import io as _io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from rich.markup import escape
 from rich.table import Table
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -28,6 +29,7 @@ COMPARE_COLUMNS = ("ise", "iae", "itae", "rms_e", "raw_ise", "raw_iae", "raw_ita
 
 
 def _fmt(v) -> str:
+    """A cell value as text (no rich markup: lists print as ``[a, b]``)."""
     if v is None:
         return "—"
     if isinstance(v, float):
@@ -46,10 +48,10 @@ def metrics_table(metrics: dict, title: str) -> Table:
     table.add_column("unit")
     for key, unit in METRIC_UNITS.items():
         if key in metrics:
-            table.add_row(key, _fmt(metrics[key]), _fmt(metrics.get(f"{key}_joint")), unit)
+            table.add_row(key, escape(_fmt(metrics[key])), escape(_fmt(metrics.get(f"{key}_joint"))), unit)
     for key in ("gain_K", "closed_loop_poles"):
         if key in metrics:
-            table.add_row(key, _fmt(metrics[key]), "", "")
+            table.add_row(key, escape(_fmt(metrics[key])), "", "")
     return table
 
 

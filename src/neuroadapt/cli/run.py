@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from ._common import console, echo_error, err_console, handle_errors, load_scenario, output_dir, parse_sets
@@ -226,7 +227,7 @@ def presets(as_json: Annotated[bool, typer.Option("--json", help="Print as JSON.
 
     items = _presets()
     if as_json:
-        sys.stdout.write(json.dumps(items, indent=2) + "\n")
+        sys.stdout.write(json.dumps(items, indent=2, ensure_ascii=False) + "\n")
         return
     table = Table(title="presets (use as SCENARIO_OR_PRESET; `neuroadapt scenario show NAME` prints one as TOML)",
                   title_justify="left")
@@ -234,7 +235,7 @@ def presets(as_json: Annotated[bool, typer.Option("--json", help="Print as JSON.
     table.add_column("controller")
     table.add_column("description")
     for name, text in items.items():
-        table.add_row(name, PRESETS[name]["controller"]["kind"], text)
+        table.add_row(name, PRESETS[name]["controller"]["kind"], escape(text))
     console.print(table)
 
 
@@ -257,31 +258,31 @@ def controllers(name: Annotated[Optional[str], typer.Argument(help="Show this co
 
             for c in items:
                 for f, info in c["fields"].items():
-                    info["type"] = type_name(KINDS[c["name"]].model_fields[f].annotation)
+                    field = KINDS[c["name"]].model_fields[f]
+                    info["type"] = type_name(field.annotation, field.metadata)
                     if f in ONE_LINK_DEFAULTS.get(c["name"], {}):
                         info["one_link_default"] = ONE_LINK_DEFAULTS[c["name"]][f]
-            sys.stdout.write(json.dumps(_json_ready(items if name is None else items[0]), indent=2) + "\n")
+            sys.stdout.write(json.dumps(_json_ready(items if name is None else items[0]), indent=2,
+                                        ensure_ascii=False) + "\n")
             return
         if name is None:
             table = Table(title="controllers (`neuroadapt controllers NAME` shows the fields)", title_justify="left")
             for col in ("name", "description", "equations", "plants"):
                 table.add_column(col)
             for c in items:
-                table.add_row(c["name"], c["description"], c["equation"], ", ".join(c["plants"]))
+                table.add_row(c["name"], escape(c["description"]), c["equation"], ", ".join(c["plants"]))
             console.print(table)
             return
         c = items[0]
-        console.print(f"[bold]{c['name']}[/]: {c['description']}  equations {c['equation']}; "
-                      f"plants: {', '.join(c['plants'])}", highlight=False)
-        table = Table(title_justify="left")
-        for col in ("field", "type", "default", "one-link default"):
-            table.add_column(col, no_wrap=True)
-        table.add_column("description")
+        console.print(f"[bold]{c['name']}[/]: {escape(c['description'])}\n  equations {c['equation']}; "
+                      f"plants: {', '.join(c['plants'])}\n", highlight=False)
         one = ONE_LINK_DEFAULTS.get(name, {})
         for f, info in c["fields"].items():
-            table.add_row(f"controller.{f}", type_name(KINDS[name].model_fields[f].annotation),
-                          repr(info["default"]), repr(one[f]) if f in one else "", info["description"])
-        console.print(table)
+            field = KINDS[name].model_fields[f]
+            extra = f" (one link: {one[f]!r})" if f in one else ""
+            console.print(f"[bold]controller.{f}[/]: {escape(type_name(field.annotation, field.metadata))} = "
+                          f"{escape(repr(info['default']))}{escape(extra)}\n    {escape(info['description'])}",
+                          highlight=False, soft_wrap=True)
 
 
 scenario_app = typer.Typer(no_args_is_help=True, help="Inspect scenario files and presets.")
