@@ -16,8 +16,10 @@ Usage::
 
     python examples/hardware_study.py [OUT_DIR]
 
-writes ``OUT_DIR/hardware_table.md`` (the table, markdown) and ``OUT_DIR/hardware.png``
-(‖e(t)‖ per condition), default ``OUT_DIR = docs/figures``; prints the table.
+writes ``OUT_DIR/hardware_table.md`` (the table, markdown), ``OUT_DIR/hardware.png``
+(‖e(t)‖ per condition) and ``OUT_DIR/hardware_velocity.md`` (the encoder's velocity
+estimate: tachometer, raw backward difference, filtered at 100 Hz and 30 Hz), default
+``OUT_DIR = docs/figures``; prints both tables.
 """
 
 from __future__ import annotations
@@ -38,6 +40,11 @@ ENCODER = {**SAMPLED, "sensors.counts_per_rev": 4096, "sensors.velocity": "diffe
            "sensors.velocity_cutoff": 100.0}
 CONDITIONS = [("ideal", {}), ("saturation", SATURATION), ("1 kHz", SAMPLED), ("encoder", ENCODER),
               ("all", {**SATURATION, **ENCODER})]
+# the encoder's velocity estimate, at 1 kHz with 4096 counts and no torque limit
+ENC = {**SAMPLED, "sensors.counts_per_rev": 4096}
+VELOCITY = [("tachometer", ENC), ("difference", {**ENC, "sensors.velocity": "difference"}),
+            ("difference, 100 Hz", ENCODER),
+            ("difference, 30 Hz", {**ENCODER, "sensors.velocity_cutoff": 30.0})]
 METRICS = [("raw_ise", "raw ISE", "{:.4g}"), ("ise", "ISE [rad² s]", "{:.4g}"), ("max_e", "max e [rad]", "{:.3g}"),
            ("rms_tau", "RMS τ [N m]", "{:.3g}"), ("max_tau", "max τ [N m]", "{:.3g}"),
            ("rms_tau_in", "RMS τ_in [N m]", "{:.3g}"), ("tv_u", "TV(u) [N m]", "{:.4g}")]
@@ -59,6 +66,21 @@ def study():
             except SimulationDiverged as err:
                 out[label, cond] = err
     return out
+
+
+def velocity_study() -> str:
+    """Raw ISE / RMS τ / TV(u) of each controller for each velocity estimate (markdown)."""
+    rows = ["| controller | " + " | ".join(v for v, _ in VELOCITY) + " |", "|" + "---|" * (1 + len(VELOCITY))]
+    for kind, variant, label in CONTROLLERS:
+        cells = []
+        for _, over in VELOCITY:
+            try:
+                m = na.simulate(na.preset("thesis-2link", controller=kind, variant=variant, overrides=over)).metrics
+                cells.append(f"{m['raw_ise']:.4g} / {m['rms_tau']:.3g} / {m['tv_u']:.3g}")
+            except SimulationDiverged as err:
+                cells.append(f"diverged at t = {err.t:.3g} s")
+        rows.append(f"| {label} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
 
 
 def table(results) -> str:
@@ -107,7 +129,11 @@ def main(argv: list[str]) -> None:
     text = table(results)
     (out / "hardware_table.md").write_text(text + "\n")
     figure(results, out / "hardware.png")
+    vel = velocity_study()
+    (out / "hardware_velocity.md").write_text(vel + "\n")
     print(text)
+    print()
+    print(vel)
 
 
 if __name__ == "__main__":
