@@ -287,3 +287,15 @@ def test_bad_execution_options_exit_2(tmp_path, opts, needle):
     assert r.exit_code == 2, r.output
     assert needle in said(r)
     assert not (tmp_path / "o").exists()
+
+
+def test_all_diverged_still_summarised(tmp_path):
+    """Every run beyond a 1 rad bound (q_d starts at 2.5 rad): rate 1, no statistics, no crash."""
+    d = sweep.from_dict(definition(samples=2, params=[
+        {"path": "simulation.divergence_bound", "kind": "choice", "values": [1.0]}]))
+    out = sweep.run(d, tmp_path / "o", progress=False)
+    df = pd.read_parquet(out / "samples.parquet")
+    assert (df["status"] == "diverged").all() and (df["t_diverged"] <= 1e-3).all()
+    summ = pd.read_csv(out / "summary.csv")
+    assert set(summ["controller"]) == {"pid", "adaptive"}
+    assert (summ["divergence_rate"] == 1.0).all() and summ["median"].isna().all()

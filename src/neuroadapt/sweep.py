@@ -67,6 +67,9 @@ MANIFEST = "sweep.json"
 PARTS = "parts"
 SAMPLES = "samples.parquet"
 
+#: Metrics of every run (present as columns even if every run diverged).
+_CORE_METRICS = ("ise", "iae", "itae", "raw_ise", "raw_iae", "raw_itae", "int_tau2", "tv_u", "rms_e", "rms_r",
+                 "rms_tau", "max_tau", "max_e")
 _FIXED = ("sample", "controller", "kind", "variant", "status", "t_diverged", "message")
 _ADAPTER = TypeAdapter(list[sampling.Param])
 
@@ -193,7 +196,8 @@ class Plan:
         d = self.definition
         return {"seed": d.seed, "chunk_size": d.chunk_size, "samples": d.samples, "kernels": _source_hash(),
                 "params": [p.model_dump(mode="json") for p in d.params],
-                "controllers": [{"label": c.name, "kind": c.kind, "variant": getattr(self.bases[c.name].controller, "variant", None)}
+                "controllers": [{"label": c.name, "kind": c.kind,
+                                 "variant": getattr(self.bases[c.name].controller, "variant", None)}
                                 for c in d.controllers],
                 "bases": {k: s.to_dict() for k, s in self.bases.items()}}
 
@@ -417,6 +421,9 @@ def assemble_table(p: Plan, out: Path):
     by_param = {f"in:{q.path}": q for q in p.definition.params}
     inputs = [c for q in p.definition.params for c in df.columns
               if c == f"in:{q.path}" or c.startswith(f"in:{q.path}.")]
+    for m in _CORE_METRICS:
+        if m not in df.columns:
+            df[m] = math.nan
     metrics = sorted(c for c in df.columns if c not in _FIXED and not c.startswith("in:"))
     df = df[list(_FIXED) + inputs + metrics]
     df["sample"] = df["sample"].astype("int64")

@@ -26,15 +26,17 @@ def summary(df, labels: list[str]):
     import pandas as pd
 
     rows = []
+    present = [m for m in SUMMARY_METRICS if m in df.columns] or ["ise"]  # ["ise"]: every run diverged
     for lb in labels:
         sub = df[df["controller"] == lb]
         ok = sub[sub["status"] == "ok"]
-        for m in SUMMARY_METRICS:
-            if m not in df.columns or (len(ok) and ok[m].isna().all()):
+        for m in present:
+            if m in ok and len(ok) and ok[m].isna().all():  # e.g. rms_est_error of a PID
                 continue
             v = ok[m].to_numpy(dtype=float) if m in ok else np.zeros(0)
             v = v[~np.isnan(v)]
-            stats = {"n": len(sub), "n_ok": len(ok), "divergence_rate": 1.0 - len(ok) / len(sub) if len(sub) else math.nan}
+            rate = 1.0 - len(ok) / len(sub) if len(sub) else math.nan
+            stats = {"n": len(sub), "n_ok": len(ok), "divergence_rate": rate}
             if v.size:
                 q05, med, q95 = np.quantile(v, [0.05, 0.5, 0.95])
                 stats.update(mean=v.mean(), std=v.std(ddof=1) if v.size > 1 else 0.0, median=med,
@@ -118,7 +120,8 @@ def fig_vs_fields(df, labels, metric="ise"):
         ax.axis("off")
     if not fields:
         axes.flat[0].text(0.5, 0.5, "no numeric swept field", ha="center", va="center")
-    axes.flat[0].legend(fontsize=7)
+    if axes.flat[0].get_legend_handles_labels()[0]:
+        axes.flat[0].legend(fontsize=7)
     return fig
 
 
@@ -135,7 +138,8 @@ def fig_effort_scatter(df, labels):
     if len(ok) and (ok["ise"] > 0).all():
         ax.set_yscale("log")
     ax.set_title("Error against effort, every sample")
-    ax.legend()
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend()
     return fig
 
 
@@ -177,7 +181,8 @@ def fig_pareto(df, labels, target=None):
     if len(ok) and (ok["ise"] > 0).all():
         ax.set_yscale("log")
     ax.set_title("Error–effort Pareto plot")
-    ax.legend(fontsize=8)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8)
     return fig
 
 

@@ -96,7 +96,8 @@ def replay(directory: Annotated[Path, typer.Argument(metavar="DIR", help="A swee
             if "." in k:
                 continue
             s = row.get(k)
-            t.add_row(k, f"{v:.10g}", "—" if s is None else f"{s:.10g}", "—" if s is None else ("yes" if s == v else "NO"))
+            same = "—" if s is None else ("yes" if s == v else "NO")
+            t.add_row(k, f"{v:.10g}", "—" if s is None else f"{s:.10g}", same)
         console.print(t)
         if it["stored"] is None:
             err_console.print(f"sample {sample_id} has no stored row yet (its chunk is not finished)")
