@@ -1,0 +1,114 @@
+"""The batched kernel: ``simulate_batch`` equals ``simulate`` of each scenario, bit for bit.
+
+Scenarios differ in deadzone widths and profiles (so the packed actuator rows have
+different lengths and are zero-padded), gains, initial conditions and seeds; one
+diverges.  Mixed structures (plant, controller) are grouped and returned in order.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import neuroadapt as na
+from neuroadapt import SimulationDiverged
+
+H = 0.05  # 500 RK4 steps
+
+
+def _mlnn(variant="thesis", **over):
+    return na.preset("thesis-2link", controller="mlnn", variant=variant,
+                     overrides={"simulation.horizon": H, **over})
+
+
+def _mixed_mlnn():
+    return [
+        _mlnn(),
+        _mlnn(**{"actuator.deadzone.kind": "constant", "actuator.deadzone.d_plus": 0.2,
+                 "actuator.deadzone.d_minus": -0.3}),
+        _mlnn(**{"actuator.deadzone.d_plus": 0.5, "actuator.deadzone.d_plus_amplitude": 0.1}),
+        _mlnn(**{"actuator.deadzone.kind": "random", "actuator.deadzone.segment": 0.01,
+                 "actuator.deadzone.seed": 3}),
+        _mlnn(**{"controller.K": 8.0, "controller.Gamma_w": 3.0}),
+        _mlnn(**{"simulation.q0": [2.3, 2.7], "simulation.qd0": [0.5, -0.2]}),
+        _mlnn(**{"simulation.seed": 17}),
+        # diverges: huge adaptation gains and a low divergence bound
+        _mlnn(**{"controller.Gamma_w": 1e6, "controller.Gamma_v": 1e6, "simulation.divergence_bound": 50.0}),
+        _mlnn(**{"simulation.horizon": 0.03}),
+    ]
+
+
+def _single(s):
+    try:
+        return "ok", na.simulate(s).metrics, None, None
+    except SimulationDiverged as err:
+        return "diverged", {}, err.t, str(err)
+
+
+def _assert_same(items, scenarios):
+    assert len(items) == len(scenarios)
+    for item, s in zip(items, scenarios):
+        status, metrics, t, msg = _single(s)
+        assert item.status == status, s.name
+        assert item.metrics == metrics  # exact float equality, every key
+        assert item.t_diverged == t
+        assert item.message == msg
+
+
+def test_mixed_mlnn_bit_identical_including_divergence():
+    scenarios = _mixed_mlnn()
+    items = na.simulate_batch(scenarios)
+    _assert_same(items, scenarios)
+    statuses = [i.status for i in items]
+    assert statuses.count("diverged") == 1 and statuses[7] == "diverged"
+    # the scenarios really differ (a batch that ignored its rows would fail here)
+    ises = [i.metrics["ise"] for i in items if i.status == "ok"]
+    assert len(set(ises)) == len(ises)
+
+
+def test_diverging_scenario_does_not_affect_the_others():
+    scenarios = _mixed_mlnn()
+    with_bad = na.simulate_batch(scenarios)
+    without = na.simulate_batch(scenarios[:7] + scenarios[8:])
+    assert [i.metrics for i in with_bad[:7] + with_bad[8:]] == [i.metrics for i in without]
+
+
+def test_mixed_structures_grouped_in_order():
+    scenarios = [
+        _mlnn(variant="corrected"),
+        na.preset("thesis-2link", controller="adaptive", overrides={"simulation.horizon": H}),
+        na.preset("thesis-1link", overrides={"simulation.horizon": H}),
+        na.preset("thesis-2link", controller="pid", overrides={"simulation.horizon": H}),
+        na.preset("thesis-2link", controller="adaptive",
+                  overrides={"simulation.horizon": H, "controller.K": 9.0, "simulation.q0": [2.6, 2.4]}),
+        na.preset("thesis-2link", controller="composite", overrides={"simulation.horizon": H}),
+        na.preset("thesis-1link", controller="state_feedback", overrides={"simulation.horizon": H}),
+        _mlnn(),
+    ]
+    items = na.simulate_batch(scenarios)
+    _assert_same(items, scenarios)
+    assert "theta_error_final" in items[1].metrics
+    assert "closed_loop_poles" in items[6].metrics
+
+
+@pytest.mark.parametrize("batch", [1, 2, 5])
+def test_batch_sizes(batch):
+    """Any split over the threads gives the same items (no cross-talk between rows)."""
+    scenarios = [_mlnn(**{"simulation.seed": i, "controller.K": 4.0 + i}) for i in range(batch)]
+    items = na.simulate_batch(scenarios)
+    _assert_same(items, scenarios)
+
+
+def test_empty_batch():
+    assert na.simulate_batch([]) == []
+
+
+def test_batch_runs_on_all_threads():
+    """The compiled batch is a parallel kernel (numba prange) — shown by its parallel diagnostics."""
+    import numba
+
+    from neuroadapt._kernels import loop
+
+    assert loop.integrate_batch.targetoptions.get("parallel") is True
+    assert numba.get_num_threads() >= 1
+    assert np.isfinite(na.simulate_batch([_mlnn()])[0].metrics["ise"])
