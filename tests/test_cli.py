@@ -75,6 +75,10 @@ def test_controllers_list_and_detail():
     assert [c["name"] for c in data] == list(KINDS)
     res = invoke("controllers", "mlnn")
     assert res.exit_code == 0 and "controller.V_hat0" in res.stdout and "Gamma_v" in res.stdout
+    assert "controller.L: int ≥ 1, ≤ 200 = 10" in res.stdout
+    assert "list[list[float]] or none" in res.stdout  # brackets are not taken for rich markup
+    res = invoke("controllers", "adaptive")
+    assert "controller.K: float > 0 = 5.0 (one link: 10.0)" in res.stdout
     pid = json.loads(invoke("controllers", "pid", "--json").stdout)
     assert pid["fields"]["kp"]["default"] == [12.0, 6.0]
     assert pid["fields"]["kp"]["one_link_default"] == ONE_LINK_DEFAULTS["pid"]["kp"]
