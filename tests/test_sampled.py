@@ -163,3 +163,17 @@ def test_hardware_like_example_runs_as_documented():
     assert np.max(np.abs(res.u - res.u[0])) > 0 and np.max(np.abs(res.tau_in)) <= 15.0
     tau = res.tau[:-1].reshape(-1, 10, 2)
     assert np.all(tau == tau[:, :1, :])  # 1 kHz ZOH on the 10 kHz grid
+
+
+def test_measurement_delay_reaches_the_law():
+    m, d = 10, 3
+    res = run(**{"simulation.horizon": 0.5, "controller.period": m * 1e-4, "sensors.delay": d * m * 1e-4})
+    c = res.scenario.controller
+    ts = slice(0, None, m)
+    q, qd = res.q[ts], res.qd[ts]
+    q_old = np.concatenate([np.repeat(q[:1], d, axis=0), q[:-d]])  # sample s − d (sample 0 before)
+    qd_old = np.concatenate([np.repeat(qd[:1], d, axis=0), qd[:-d]])
+    e_m = q_old - res.q_des[ts]
+    e_dot = qd_old - res.qd_des[ts]
+    expect = -(np.array(c.kp) * e_m + np.array(c.ki) * res.states["integral_e"][ts] + np.array(c.kd) * e_dot)
+    np.testing.assert_allclose(res.tau[ts], expect, rtol=1e-12, atol=1e-12)
