@@ -1,0 +1,75 @@
+"""The bench: its hand-written baselines are the same closed loops, and it refuses to time
+implementations that disagree.
+
+The baselines (:mod:`neuroadapt.bench.baselines`) are independent numpy transcriptions
+of the thesis blocks; at random states and times their right-hand sides must equal
+the compiled kernel's to rounding — a cross-check of the kernels as much as of the bench.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+import neuroadapt as na
+from neuroadapt._kernels import loop as _l
+from neuroadapt.bench import baselines, core
+from neuroadapt.cli import app
+from neuroadapt.simulate import assemble
+
+
+def _kernel_rhs(a, t, x):
+    warm = np.zeros(_l.warm_size(a.ckind, a.cp, a.n))
+    return _l.rhs_only(t, x, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[0]
+
+
+@pytest.mark.parametrize("case", list(core.CASES))
+def test_baseline_rhs_equals_kernel_rhs(case):
+    kind, variant = core.CASES[case]
+    s = na.preset("thesis-2link", controller=kind, variant=variant)
+    a = assemble(s)
+    rhs = baselines.make_rhs(case)
+    rng = np.random.default_rng(42)
+    for _ in range(50):
+        t = rng.uniform(0.0, 10.0)
+        x = a.x0.copy()
+        x[0:2] = rng.uniform(1.0, 4.0, 2)
+        x[2:4] = rng.normal(0.0, 1.0, 2)
+        x[4:] = rng.normal(0.0, 0.5, x.size - 4)
+        got = _kernel_rhs(a, t, x)
+        want = rhs(t, x)
+        assert np.allclose(got, want, rtol=1e-11, atol=1e-11 * np.abs(want).max())
+
+
+def test_short_bench_agrees():
+    res = core.run_bench(short=True, reps=1, extras=False)
+    for case, cr in res["cases"].items():
+        impls = cr["impls"]
+        assert set(impls) == set(core.IMPLS)
+        for name, e in impls.items():
+            assert e["median_s"] > 0
+            assert max(e["rel_err_ise"], e["rel_err_itae"]) <= e["tolerance"], (case, name)
+        # the fixed-step loop is the same method: it agrees to rounding, not just to tolerance
+        assert impls["python-rk4"]["rel_err_ise"] < 1e-11
+        assert impls["neuroadapt"]["ratio_to_neuroadapt"] == 1.0
+
+
+@pytest.fixture
+def wrong_plant(monkeypatch):
+    """A baseline with a wrong friction coefficient: a different closed loop."""
+    monkeypatch.setattr(baselines, "FV1", 5.3 * 1.05)
+
+
+def test_disagreement_is_an_error(wrong_plant):
+    with pytest.raises(core.Disagreement, match="adaptive: scipy"):
+        core.run_bench(short=True, reps=1, cases=("adaptive",), impls=("neuroadapt", "scipy"), extras=False)
+
+
+def test_cli_exit_codes(wrong_plant):
+    r = CliRunner().invoke(app, ["bench", "--short", "--reps", "1", "--case", "adaptive"])
+    assert r.exit_code == 1
+    assert "disagree" in r.output
+    r = CliRunner().invoke(app, ["bench", "--short", "--case", "nonsense"])
+    assert r.exit_code == 2
+    assert "nonsense" in r.output and "mlnn-thesis" in r.output
