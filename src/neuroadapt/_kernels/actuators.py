@@ -213,12 +213,6 @@ def chain_element(ap, i, j, n, u, hs, step, commit):
 
 
 @njit(cache=True)
-def apply(ap, t, tau, u, tau_in, d_plus, d_minus):
-    """:func:`apply_step` for a chain without state (no backlash, inverse, delay)."""
-    apply_step(ap, t, tau, u, tau_in, d_plus, d_minus, np.zeros(1), False)
-
-
-@njit(cache=True)
 def apply_step(ap, t, tau, u, tau_in, d_plus, d_minus, hs, commit):
     """Controller torque τ → command u (inverse deadzone) → chain → deadzone → τ_in.
 
