@@ -112,14 +112,22 @@ def frobenius(A):
 
 @njit(cache=True)
 def _gram(a, ao, m, k, s):
-    """s[0:k²] = G = AᵀA for A = a[ao:ao + m k] (m × k row-major); symmetric, k(k+1)/2 dots."""
+    """s[0:k²] = G = AᵀA for A = a[ao:ao + m k] (m × k row-major), symmetric.
+
+    Summed row by row (G += aᵢ aᵢᵀ, upper triangle), so the innermost loop runs along a
+    row of A and over contiguous entries of G.
+    """
+    for c in range(k * k):
+        s[c] = 0.0
+    for i in range(m):
+        base = ao + i * k
+        for c in range(k):
+            x = a[base + c]
+            for d in range(c, k):
+                s[c * k + d] += x * a[base + d]
     for c in range(k):
-        for d in range(c, k):
-            acc = 0.0
-            for i in range(m):
-                acc += a[ao + i * k + c] * a[ao + i * k + d]
-            s[c * k + d] = acc
-            s[d * k + c] = acc
+        for d in range(c + 1, k):
+            s[d * k + c] = s[c * k + d]
 
 
 @njit(cache=True)
@@ -164,9 +172,11 @@ def _shifted_solve(s, k, mu, v, vo, f0, w0):
         piv = s[f0 + c * k + c]
         if abs(piv) < tiny:
             piv = tiny
-            s[f0 + c * k + c] = tiny
+        # keep the pivot's reciprocal on the diagonal: one division per column
+        inv = 1.0 / piv
+        s[f0 + c * k + c] = inv
         for r in range(c + 1, k):
-            f = s[f0 + r * k + c] / piv
+            f = s[f0 + r * k + c] * inv
             for d in range(c + 1, k):
                 s[f0 + r * k + d] -= f * s[f0 + c * k + d]
             s[w0 + r] -= f * s[w0 + c]
@@ -174,12 +184,15 @@ def _shifted_solve(s, k, mu, v, vo, f0, w0):
         acc = s[w0 + c]
         for d in range(c + 1, k):
             acc -= s[f0 + c * k + d] * s[w0 + d]
-        s[w0 + c] = acc / s[f0 + c * k + c]
+        s[w0 + c] = acc * s[f0 + c * k + c]
 
 
 @njit(cache=True)
 def _dominates(s, k, mu, f0):
-    """True if μ I − G is positive definite (Cholesky succeeds), i.e. λ_max(G) < μ."""
+    """True if μ I − G is positive definite (Cholesky succeeds), i.e. λ_max(G) < μ.
+
+    The factor's diagonal is kept as reciprocals (one division per row).
+    """
     for c in range(k):
         for d in range(c + 1):
             acc = (mu if c == d else 0.0) - s[c * k + d]
@@ -188,9 +201,9 @@ def _dominates(s, k, mu, f0):
             if c == d:
                 if not acc > 0.0:
                     return False
-                s[f0 + c * k + c] = np.sqrt(acc)
+                s[f0 + c * k + c] = 1.0 / np.sqrt(acc)
             else:
-                s[f0 + c * k + d] = acc / s[f0 + d * k + d]
+                s[f0 + c * k + d] = acc * s[f0 + d * k + d]
     return True
 
 

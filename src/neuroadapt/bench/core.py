@@ -334,6 +334,13 @@ def markdown(res: dict) -> str:
             note = " (scaled)" if name == "python-rk4" else ""
             lines.append(f"| {c} | {name}{note} | {e['median_s']:.4g} | {e['ratio_to_neuroadapt']:.3g} | {sps} | {gf} | "
                          f"{e['ise']:.6g} | {e['itae']:.6g} | {max(e['rel_err_ise'], e['rel_err_itae']):.1e} |")
+    evals = [f"{c} {n} {e['us_per_rhs_eval']:.3g} µs ({e['nfev']} evaluations)"
+             for c, cr in res["cases"].items() for n, e in cr["impls"].items() if "us_per_rhs_eval" in e]
+    if evals:
+        lines += ["", "python-rk4: measured on a short horizon (its ISE/ITAE are of that horizon, checked "
+                      "against neuroadapt on the same horizon), time scaled to the full number of steps.",
+                  "", "Cost per right-hand-side evaluation (RK45 needs far fewer than RK4 at dt = 1e-4): "
+                  + "; ".join(evals) + "."]
     if "spectral_norm" in res:
         sn = res["spectral_norm"]
         lines += ["", f"Spectral norm of V̂ ({sn['shape'][0]}×{sn['shape'][1]}): {sn['us_per_call']:.3g} µs per call "
