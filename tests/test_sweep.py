@@ -194,6 +194,7 @@ BAD = [
     ({"base": {"preset": "thesis-2link", "overrides": {"simulation.dtt": 1}}}, "dtt"),
     ({"sample": 3}, "sample"),
     ({"match_effort": -1.0}, "match_effort"),
+    ({"match_effort": 5.0, "effort_bracket": [2.0, 1.0]}, "0 < lo < hi"),
 ]
 
 
@@ -299,3 +300,22 @@ def test_all_diverged_still_summarised(tmp_path):
     summ = pd.read_csv(out / "summary.csv")
     assert set(summ["controller"]) == {"pid", "adaptive"}
     assert (summ["divergence_rate"] == 1.0).all() and summ["median"].isna().all()
+
+
+def test_effort_matching_on_a_falling_branch(tmp_path):
+    """The SLNN's RMS torque falls as its gain on r rises (its weights grow at a low gain):
+    effort matching on such a bracket still reaches the target."""
+    target = 12.0
+    over = {"simulation.horizon": 2.0, "simulation.dt": 1e-3}
+    nominal = na.preset("thesis-2link", controller="slnn", overrides=over)
+    from neuroadapt.effort import scaled
+
+    assert na.simulate(scaled(nominal, 0.1)).metrics["rms_tau"] > target > na.simulate(
+        scaled(nominal, 3.0)).metrics["rms_tau"]
+    d = sweep.from_dict(definition(samples=1, match_effort=target, params=PARAMS[:1],
+                                   base={"preset": "thesis-2link", "overrides": over},
+                                   controllers=[{"kind": "slnn", "effort_bracket": [0.1, 3.0]}]))
+    out = sweep.run(d, tmp_path / "o", progress=False, report=False)
+    plan = sweep.load_plan(out)
+    assert 0.1 < plan.effort["slnn"]["scale"] < 3.0
+    assert abs(na.simulate(plan.bases["slnn"]).metrics["rms_tau"] - target) <= 0.01 * target

@@ -8,9 +8,12 @@ The feedback gains scaled by one factor s > 0 are, per controller kind:
 * ``mlnn``: K and the robust-term gains c_v, c_w (together the gain on r);
 * ``open_loop``: amplitude and offset.
 
-s is found by bisection on log s (the RMS torque grows with s in all the built-in
-laws; the bisection checks that the target is bracketed) until the RMS torque is within
-``rtol`` of the target.
+s is found by bisection on log s until the RMS torque is within ``rtol`` of the target.
+The bisection needs the target bracketed by the RMS torques at the ends of ``bracket``
+and RMS τ(s) monotone in between (rising or falling).  That is not so everywhere: once
+a controller tracks well, its RMS torque is close to the torque the path itself needs,
+and for the adaptive and SLNN laws it falls, then rises again with s; choose ``bracket``
+on one branch.
 """
 
 from __future__ import annotations
@@ -55,7 +58,9 @@ def match_effort(scenario: Scenario, target_rms_tau: float, rtol: float = 0.01,
         raise ScenarioError(f"target RMS torque must be > 0, got {target_rms_tau}")
     lo, hi = bracket
     f_lo, f_hi = _rms_tau(scaled(scenario, lo)), _rms_tau(scaled(scenario, hi))
-    if not f_lo <= target_rms_tau <= f_hi:
+    # RMS τ may also fall with s on a bracket (an NN's weights grow at a low gain on r)
+    increasing = f_lo <= f_hi
+    if not min(f_lo, f_hi) <= target_rms_tau <= max(f_lo, f_hi):
         raise ScenarioError(
             f"target RMS torque {target_rms_tau:g} N m is not reachable by scaling the "
             f"{scenario.controller.kind} gains by {lo:g}..{hi:g} (RMS torque {f_lo:.4g}..{f_hi:.4g} N m)")
@@ -65,7 +70,7 @@ def match_effort(scenario: Scenario, target_rms_tau: float, rtol: float = 0.01,
         f = _rms_tau(scaled(scenario, s))
         if abs(f - target_rms_tau) <= rtol * target_rms_tau:
             return scaled(scenario, s), {"scale": s, "rms_tau": f, "iterations": it}
-        if f < target_rms_tau:
+        if (f < target_rms_tau) == increasing:
             lo = s
         else:
             hi = s

@@ -37,7 +37,8 @@ base scenarios, and a rerun on the same ``DIR`` skips the finished chunks.
 Fair comparison.  With ``match_effort = T`` each controller's feedback gains are first
 scaled by one factor s (:func:`neuroadapt.effort.match_effort`, bisection on log s)
 so that its RMS torque on the nominal scenario is T within ``effort_rtol``; all
-samples then use the scaled gains.
+samples then use the scaled gains.  The bisection searches s in ``effort_bracket``
+(default [0.01, 100], per controller too), where RMS τ(s) must be monotone.
 """
 
 from __future__ import annotations
@@ -91,6 +92,12 @@ class BaseSpec(Config):
         return self
 
 
+def _check_bracket(v):
+    if v is not None and not (len(v) == 2 and 0 < v[0] < v[1]):
+        raise ValueError(f"effort_bracket = {v} must be [lo, hi] with 0 < lo < hi")
+    return v
+
+
 class ControllerSpec(Config):
     """One compared controller: its kind, variant, label and own overrides."""
 
@@ -98,6 +105,13 @@ class ControllerSpec(Config):
     variant: Literal["thesis", "corrected"] | None = Field(None, description="slnn / mlnn variant.")
     label: str | None = Field(None, description="Name in the tables (default: the kind).")
     overrides: dict[str, Any] = Field({}, description="Overrides of this controller only, e.g. controller.K.")
+    effort_bracket: list[float] | None = Field(
+        None, description="Gain-scale bracket [lo, hi] of effort matching for this controller.")
+
+    @field_validator("effort_bracket")
+    @classmethod
+    def _bracket(cls, v):
+        return _check_bracket(v)
 
     @field_validator("kind")
     @classmethod
@@ -125,6 +139,8 @@ class SweepDef(Config):
     chunk_size: int = Field(16, ge=1, description="Samples per chunk (one Parquet part file each).")
     match_effort: float | None = Field(None, gt=0, description="Target RMS torque [N m] for effort matching.")
     effort_rtol: float = Field(0.01, gt=0, lt=1, description="Relative tolerance of effort matching.")
+    effort_bracket: list[float] = Field(
+        [0.01, 100.0], description="Gain-scale bracket [lo, hi] of the effort-matching bisection.")
     params: list[sampling.Param] = Field([], description="Distributions over dotted scenario fields.")
 
     @field_validator("controllers", mode="before")
@@ -133,6 +149,11 @@ class SweepDef(Config):
         if isinstance(v, list):
             return [{"kind": c} if isinstance(c, str) else c for c in v]
         return v
+
+    @field_validator("effort_bracket")
+    @classmethod
+    def _bracket(cls, v):
+        return _check_bracket(v)
 
     @model_validator(mode="after")
     def _labels(self):
@@ -261,9 +282,11 @@ def _match(d: SweepDef, bases: dict[str, Scenario]) -> tuple[dict[str, Scenario]
     from .effort import match_effort
 
     out, info = {}, {}
+    brackets = {c.name: c.effort_bracket or d.effort_bracket for c in d.controllers}
     for name, b in bases.items():
         try:
-            out[name], info[name] = match_effort(b, d.match_effort, rtol=d.effort_rtol)
+            out[name], info[name] = match_effort(b, d.match_effort, rtol=d.effort_rtol,
+                                                 bracket=tuple(brackets[name]))
         except ScenarioError as err:
             raise _prefix(err, f"match_effort, controller {name!r}") from None
         info[name]["target_rms_tau"] = d.match_effort
