@@ -206,6 +206,12 @@ def test_run_out_writes_everything(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no temporary folder left
 
 
+def test_run_out_not_writable(tmp_path):
+    (tmp_path / "file").write_text("a file, not a folder")
+    res = invoke("run", "thesis-2link", *H, "--out", str(tmp_path / "file" / "out"))
+    assert res.exit_code == 2 and "--out" in message(res) and "cannot write" in message(res)
+
+
 # ---- divergence: exit 3, time and state, nothing written -----------------------------
 def test_run_diverged_exit_3(tmp_path):
     out = tmp_path / "out"

@@ -7,10 +7,11 @@ leaves exactly one JSON object on stdout.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated, Iterator, Optional
 
 import typer
 from rich.markup import escape
@@ -27,6 +28,16 @@ SpecArg = Annotated[str, typer.Argument(metavar="SCENARIO_OR_PRESET",
                                         help="A preset name (see `neuroadapt presets`) or a scenario TOML file.")]
 
 _NN = ("slnn", "mlnn")
+
+
+@contextlib.contextmanager
+def _writing(out: Path) -> Iterator[Path]:
+    """:func:`output_dir`, with a folder that cannot be written reported as bad input (exit 2)."""
+    try:
+        with output_dir(out) as tmp:
+            yield tmp
+    except OSError as err:
+        echo_error(f"--out {out}: cannot write: {err.strerror or err}")
 
 
 def _scenario(spec: str, controller: str | None, variant: str | None, sets: list[str] | None):
@@ -57,7 +68,7 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None,
         with err_console.status(f"simulating {s.name} ({s.simulation.horizon:g} s, dt = {s.simulation.dt:g} s)"):
             result = simulate(s)
         if out is not None:
-            with err_console.status(f"writing {out}"), output_dir(out) as tmp:
+            with err_console.status(f"writing {out}"), _writing(out) as tmp:
                 from ._output import write_run
 
                 write_run(result, tmp)
@@ -187,7 +198,7 @@ def compare(spec: SpecArg,
                  + (f", effort-matched to RMS τ = {match_effort:g} N m" if scales is not None else ""))
         note = gain_note(scenarios, matched=scales is not None)
         if out is not None:
-            with err_console.status(f"writing {out}"), output_dir(out) as tmp:
+            with err_console.status(f"writing {out}"), _writing(out) as tmp:
                 from ..io import _json_ready
                 from ._output import write_overlays
 
