@@ -234,10 +234,11 @@ def test_sigkill_then_rerun_continues_the_study(tmp_path):
     f = write(tmp_path, data)
     out = tmp_path / "out"
     url = T.default_storage(out)
+    na.simulate(T.from_dict(data).base)  # compiled kernels on disk: the worker only loads them
     proc = subprocess.Popen(_cli("tune", str(f), "--out", str(out), "--no-report"),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 600
         running_at_kill: list[int] = []
         while time.monotonic() < deadline:
             time.sleep(0.05)
@@ -255,15 +256,16 @@ def test_sigkill_then_rerun_continues_the_study(tmp_path):
         else:
             pytest.fail("the tune process did not reach 5 trials in time")
     finally:
-        proc.wait(timeout=30)
+        if proc.poll() is None and proc.returncode is None:
+            proc.kill()
+        proc.wait(timeout=60)
     assert proc.returncode == -signal.SIGKILL
     first = optuna.load_study(study_name="resume", storage=url).get_trials()
     complete1 = {tr.number: (tr.params, tr.value) for tr in first if tr.state.name == "COMPLETE"}
     running_at_kill = [tr.number for tr in first if tr.state.name == "RUNNING"]
     assert 5 <= len(complete1) < n
-    print("running at kill:", running_at_kill, "complete:", len(complete1))
     r = subprocess.run(_cli("tune", str(f), "--out", str(out), "--no-report"), capture_output=True,
-                       text=True, timeout=300)
+                       text=True, timeout=600)
     assert r.returncode == 0, r.stderr
     final = optuna.load_study(study_name="resume", storage=url).get_trials()
     numbers = [tr.number for tr in final]

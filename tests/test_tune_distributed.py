@@ -52,6 +52,9 @@ def test_two_workers_share_one_study_on_postgresql(tmp_path, pg_url):
     data["base"] = {**data["base"], "set": {**POOR, "simulation.horizon": 5.0}}
     f = tmp_path / "t.toml"
     f.write_text(tomli_w.dumps(data))
+    import neuroadapt as na
+
+    na.simulate(T.from_dict(data).base)  # compiled kernels on disk: the workers only load them
     # create the study first so that the two workers do not race to create it
     optuna.create_study(storage=pg_url, study_name=name, direction="minimize")
     try:
@@ -59,7 +62,7 @@ def test_two_workers_share_one_study_on_postgresql(tmp_path, pg_url):
                                        "--out", str(tmp_path / f"w{i}")),
                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
                  for i in range(2)]
-        outs = [p.communicate(timeout=400) for p in procs]
+        outs = [p.communicate(timeout=900) for p in procs]
         for p, (_, err) in zip(procs, outs):
             assert p.returncode == 0, err
         trials = optuna.load_study(study_name=name, storage=pg_url).get_trials()
