@@ -30,6 +30,16 @@ SpecArg = Annotated[str, typer.Argument(metavar="SCENARIO_OR_PRESET",
 _NN = ("slnn", "mlnn")
 
 
+def _table_console():
+    """The stdout console for tables: a terminal's own width; a pipe or file gets 160 columns
+    (rich would otherwise cut a wide table to 80)."""
+    if console.is_terminal:
+        return console
+    from rich.console import Console
+
+    return Console(width=160)
+
+
 @contextlib.contextmanager
 def _writing(out: Path) -> Iterator[Path]:
     """:func:`output_dir`, with a folder that cannot be written reported as bad input (exit 2)."""
@@ -77,9 +87,8 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None,
             return
         from ._output import metrics_table
 
-        console.print(metrics_table(result.metrics, f"{s.name}: {s.simulation.horizon:g} s, "
-                                                    f"{result.info['wall_time_s']:.2f} s wall"),
-                      width=None if console.is_terminal else 160)
+        _table_console().print(metrics_table(result.metrics, f"{s.name}: {s.simulation.horizon:g} s, "
+                                                             f"{result.info['wall_time_s']:.2f} s wall"))
         if out is not None:
             console.print(f"wrote {out}/: scenario.toml, metrics.json, timeseries.parquet, figures/")
 
@@ -215,10 +224,9 @@ def compare(spec: SpecArg,
 
             sys.stdout.write(json.dumps(_json_ready({"title": title, "rows": rows}), allow_nan=False) + "\n")
             return
-        # a pipe or file gets the whole table; a terminal gets its own width
-        console.print(compare_table(rows, title), width=None if console.is_terminal else 160)
+        _table_console().print(compare_table(rows, title))
         if note:
-            console.print(note, highlight=False)
+            console.print(note, highlight=False, soft_wrap=True)
         if out is not None:
             console.print(f"wrote {out}/: comparison.md, comparison.csv, metrics.json, scenarios/, figures/")
 
