@@ -275,11 +275,25 @@ def test_compare_keeps_the_variant_and_routes_controller_sets(tmp_path):
     assert rows[1]["ise"] == na.simulate(slnn).metrics["ise"]
 
 
+def test_compare_from_a_law_without_variant():
+    # thesis-1link's own controller is the adaptive law: slnn/mlnn get their default variant,
+    # and --set controller.variant reaches them (and is named in the labels)
+    res = invoke("compare", "thesis-1link", "--controllers", "adaptive,slnn,mlnn", *H,
+                 "--set", "controller.variant=corrected", "--json")
+    assert res.exit_code == 0, res.stderr
+    rows = json.loads(res.stdout)["rows"]
+    assert [(r["controller"], r["variant"]) for r in rows] == [("adaptive", ""), ("slnn", "corrected"),
+                                                              ("mlnn", "corrected")]
+    mlnn = na.preset("thesis-1link", controller="mlnn", variant="corrected", overrides={"simulation.horizon": 0.1})
+    assert rows[2]["ise"] == na.simulate(mlnn).metrics["ise"]
+
+
 @pytest.mark.parametrize("args, text", [
     (["--controllers", "pid,lqr"], "'lqr'"),
     (["--controllers", "pid:corrected"], "slnn and mlnn only"),
     (["--controllers", "mlnn:fixed"], "'fixed'"),
     (["--controllers", "pid,pid"], "twice"),
+    (["--controllers", "mlnn,mlnn:thesis"], "mlnn/thesis appears twice"),
     (["--controllers", "pid", "--set", "controller.K=3.0"], "'K'"),
     (["--controllers", "pid,mlnn", "--set", "controller.kind=slnn"], "--controllers"),
     (["--match-effort", "-1"], "> 0"),

@@ -155,11 +155,12 @@ def compare_scenarios(spec: str, controllers: list[tuple[str, str | None]], sets
         if variant is not None:
             c["variant"] = variant
         data["controller"] = c
-        label = kind + (f"/{c['variant']}" if kind in _NN else "")
-        data["name"] = f"{root}/{label}"
-        s = Scenario.from_dict(data)
         mine = {k: v for k, v in ctl_over.items() if k.split(".")[1] in KINDS[kind].model_fields}
-        out[label] = s.with_overrides(mine)
+        s = Scenario.from_dict(data).with_overrides(mine)
+        label = kind + (f"/{s.controller.variant}" if kind in _NN else "")
+        if label in out:
+            raise ScenarioError(f"--controllers: {label} appears twice")
+        out[label] = s.with_overrides({"name": f"{root}/{label}"})
     return out
 
 
