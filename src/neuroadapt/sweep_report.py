@@ -47,6 +47,10 @@ def summary(df, labels: list[str]):
     return pd.DataFrame(rows, columns=["controller", "metric", *_STATS])
 
 
+def _g(v) -> str:
+    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]" if isinstance(v, list) else f"{v:.4g}"
+
+
 def gains_statement(plan) -> str:
     """Plain statement of the feedback gains on r of the compared controllers (SPEC §7)."""
     parts = []
@@ -54,12 +58,12 @@ def gains_statement(plan) -> str:
         c = s.controller
         if c.kind == "mlnn":
             lo = c.K + c.c_v * c.v_bar ** 2 + c.c_w * c.w_bar ** 2
-            parts.append(f"{lb}: K = {c.K:g} plus the robust terms c_v (v̄ + ‖V̂‖)² + c_w (w̄ + ‖Ŵ‖)², an "
-                         f"effective gain on r of at least K + c_v v̄² + c_w w̄² = {lo:g} (and −e)")
+            parts.append(f"{lb}: K = {c.K:.4g}, c_v = {c.c_v:.4g}, c_w = {c.c_w:.4g}: K plus the robust terms c_v (v̄ + ‖V̂‖)² + c_w (w̄ + ‖Ŵ‖)², an "
+                         f"effective gain on r of at least K + c_v v̄² + c_w w̄² = {lo:.4g} (and −e)")
         elif c.kind == "pid":
-            parts.append(f"{lb}: Kp = {c.kp}, Ki = {c.ki}, Kd = {c.kd} on −e")
+            parts.append(f"{lb}: Kp = {_g(c.kp)}, Ki = {_g(c.ki)}, Kd = {_g(c.kd)} on −e")
         elif hasattr(c, "K"):
-            parts.append(f"{lb}: K = {c.K} on r")
+            parts.append(f"{lb}: K = {_g(c.K)} on r")
     text = ("The thesis compares controllers at unequal gains: with its gains the multilayer NN's robust "
             "terms give an effective feedback gain on r of at least 70, against K = 5 for the adaptive and "
             "single-layer NN controllers (SPEC §7). A lower error at a higher gain is not a like-for-like win; "
@@ -68,8 +72,8 @@ def gains_statement(plan) -> str:
     eff = getattr(plan, "effort", None)
     if eff:
         text += (" Effort matched: every controller's feedback gains were scaled so that its RMS torque on the "
-                 "nominal scenario is " + ", ".join(f"{lb} ×{e['scale']:.4g} → {e['rms_tau']:.4g} N m"
-                                                      for lb, e in eff.items())
+                 "nominal scenario is " + ", ".join(f"{lb} ×{eff[lb]['scale']:.4g} → {eff[lb]['rms_tau']:.4g} N m"
+                                                      for lb in plan.labels if lb in eff)
                  + f" (target {next(iter(eff.values()))['target_rms_tau']:g} N m).")
     return text
 
