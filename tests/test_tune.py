@@ -132,6 +132,22 @@ def test_constraint_and_divergence_fail_with_reason(tmp_path):
     assert all("diverged at t =" in tr.user_attrs[T.FAILURE] for tr in st.trials)
 
 
+def test_constrained_mode_completes_breaking_trials_and_picks_a_feasible_best(tmp_path):
+    t = T.from_dict(spec(constraints={"max_tau": 1.0, "mode": "constrained"},
+                         study={"sampler": "tpe", "trials": 12, "seed": 0}))
+    st = T.optimize(t, T.default_storage(tmp_path))
+    done = [tr for tr in st.trials if tr.state.name == "COMPLETE"]
+    # only divergence still fails a trial
+    assert all("diverged" in tr.user_attrs[T.FAILURE] for tr in st.trials if tr not in done)
+    for tr in done:  # the constraint value is max |tau| - limit of the nominal run
+        s = T.apply(t.base, t.params, tr.params)
+        assert tr.constraints == {"max_tau": na.simulate(s).metrics["max_tau"] - 1.0}
+    feasible = [tr for tr in done if tr.constraints["max_tau"] <= 0]
+    assert feasible and len(feasible) < len(done)  # both kinds complete
+    best, tr = T.best(t, st)
+    assert tr.value == min(f.value for f in feasible)
+
+
 # ---- tuning lowers the objective, deterministically; best.toml reproduces it ----------
 def test_pid_tuning_from_poor_gains_lowers_ise_deterministically(tmp_path):
     t = T.from_dict(PID_1LINK)
@@ -185,6 +201,8 @@ BAD = [
     ("log of zero", spec(gain__0__low=0.0), ["scale 'log' needs low > 0"]),
     ("same seeds", spec(monte_carlo__holdout_seed=1), ["holdout_seed = 1 equals seed"]),
     ("unknown key", spec(study={"trails": 3}), ["study.trails", "Extra inputs"]),
+    ("constrained needs tpe", spec(constraints={"max_tau": 5.0, "mode": "constrained"}),
+     ["needs study.sampler = 'tpe'", "'cmaes'"]),
     ("not a gain field", spec(gain__0__path="plant.J"), ["'plant.J' is not a gain of controller 'pid'"]),
     ("invalid gain value", spec(gain__0__path="controller.alpha", gain__0__low=-1.0, gain__0__scale="linear"),
      ["low ends give an invalid scenario", "alpha"]),

@@ -56,6 +56,9 @@ with :math:`m_\\mathrm{err}` one of ISE = ∫‖e‖² dt, IAE = ∫Σ|e_j| dt, 
 Monte Carlo tuning set (population standard deviation, numpy's linear quantile).
 A trial whose run diverges, or breaks a constraint in the nominal run or in any Monte
 Carlo sample, is recorded as FAIL with the reason in its user attribute ``failure``.
+With ``constraints.mode = "constrained"`` (TPE only) a trial that breaks a constraint
+completes instead, with Optuna constraint values (measured − limit of the worst run),
+so that the constrained TPE learns from it; the best trial is the best feasible one.
 """
 
 from __future__ import annotations
@@ -128,6 +131,9 @@ class Objective(Config):
 class Constraints(Config):
     max_tau: float | None = Field(None, gt=0, description="Upper limit of max_t |τ_j(t)| [N m].")
     max_rms_tau: float | None = Field(None, gt=0, description="Upper limit of the RMS torque [N m].")
+    mode: Literal["fail", "constrained"] = Field(
+        "fail", description="fail: a breaking trial is FAIL; constrained: it completes with Optuna "
+                            "constraint values (measured − limit, worst run) and is never the best.")
 
 
 class MonteCarlo(Config):
@@ -173,6 +179,9 @@ class TuneSpec(Config):
         if self.objective.effort == "none" and self.objective.effort_weight != 0:
             raise ValueError(f"objective.effort_weight = {self.objective.effort_weight:g} but effort = 'none'; "
                              "choose effort = 'int_tau2' or 'rms_tau'")
+        if self.constraints.mode == "constrained" and self.study.sampler != "tpe":
+            raise ValueError(f"constraints.mode = 'constrained' needs study.sampler = 'tpe' (Optuna's "
+                             f"CMA-ES ignores constraint values), got {self.study.sampler!r}")
         paths = [g.path for g in self.gain]
         dup = sorted({p for p in paths if paths.count(p) > 1})
         if dup:
@@ -364,15 +373,24 @@ def aggregate(spec: TuneSpec, values) -> float:
     return float(v[0])
 
 
+_LIMITS = (("max_tau", "max_tau", "max |tau|"), ("max_rms_tau", "rms_tau", "RMS tau"))
+
+
+def slack(spec: TuneSpec, m: dict) -> dict[str, float]:
+    """Constraint values of one run: measured − limit per set constraint (≤ 0: holds)."""
+    c = spec.constraints
+    return {name: float(m[key]) - getattr(c, name) for name, key, _ in _LIMITS if getattr(c, name) is not None}
+
+
 def violation(spec: TuneSpec, item: BatchItem, label: str) -> str | None:
     """Why a run is infeasible (divergence or a broken constraint), or None."""
     if item.status != "ok":
         return f"{label}: diverged at t = {item.t_diverged:.6g} s"
     c = spec.constraints
-    if c.max_tau is not None and item.metrics["max_tau"] > c.max_tau:
-        return f"{label}: max |tau| = {item.metrics['max_tau']:.6g} N m exceeds max_tau = {c.max_tau:g}"
-    if c.max_rms_tau is not None and item.metrics["rms_tau"] > c.max_rms_tau:
-        return f"{label}: RMS tau = {item.metrics['rms_tau']:.6g} N m exceeds max_rms_tau = {c.max_rms_tau:g}"
+    for name, key, shown in _LIMITS:
+        limit = getattr(c, name)
+        if limit is not None and item.metrics[key] > limit:
+            return f"{label}: {shown} = {item.metrics[key]:.6g} N m exceeds {name} = {limit:g}"
     return None
 
 
@@ -386,13 +404,16 @@ def sample_set(t: Tuning, scenario: Scenario, which: Literal["tune", "holdout"])
     return [sampling.sample(scenario, params, seed, i) for i in range(n)]
 
 
-def evaluate(t: Tuning, scenario: Scenario, report: Callable[[float, int], bool] | None = None) -> float:
+def evaluate(t: Tuning, scenario: Scenario, report: Callable[[float, int], bool] | None = None,
+             constraints: dict[str, float] | None = None) -> float:
     """The objective of ``scenario`` under the tune spec.
 
-    The nominal run must be feasible (no divergence, constraints hold).  A robust
-    objective also runs the Monte Carlo tuning set; every sample must be feasible.
-    ``report(value, step)``, if given, receives the running aggregate after each sample
-    and returns True to stop (pruning); samples are then run one at a time.
+    The nominal run, and for a robust objective every Monte Carlo sample, must not
+    diverge.  With ``constraints.mode = "fail"`` they must also meet the constraints;
+    with ``"constrained"`` the worst constraint value over the runs (measured − limit)
+    is written into ``constraints`` (a dict) instead.  ``report(value, step)``, if given,
+    receives the running aggregate after each sample and returns True to stop (pruning);
+    samples are then run one at a time.
 
     Raises
     ------
@@ -400,24 +421,36 @@ def evaluate(t: Tuning, scenario: Scenario, report: Callable[[float, int], bool]
         With the reason.
     """
     spec = t.spec
+    soft = spec.constraints.mode == "constrained"
+    worst: dict[str, float] = {}
+
+    def check(item: BatchItem, label: str) -> float:
+        if item.status != "ok" or not soft:
+            why = violation(spec, item, label)
+            if why:
+                raise Infeasible(why)
+        for k, v in slack(spec, item.metrics).items():
+            worst[k] = max(worst.get(k, -math.inf), v)
+        return cost(spec, item.metrics)
+
+    def done(value: float) -> float:
+        if constraints is not None:
+            constraints.update(worst)
+        return value
+
     (nominal,) = simulate_batch([scenario])
-    why = violation(spec, nominal, "nominal")
-    if why:
-        raise Infeasible(why)
+    j0 = check(nominal, "nominal")
     if spec.objective.robust == "none":
-        return cost(spec, nominal.metrics)
+        return done(j0)
     samples = sample_set(t, scenario, "tune")
     costs: list[float] = []
     chunks = [[s] for s in samples] if report is not None else [samples]
     for chunk in chunks:
         for item in simulate_batch(chunk):
-            why = violation(spec, item, f"Monte Carlo sample {len(costs)}")
-            if why:
-                raise Infeasible(why)
-            costs.append(cost(spec, item.metrics))
+            costs.append(check(item, f"Monte Carlo sample {len(costs)}"))
         if report is not None and report(aggregate(spec, costs), len(costs) - 1):
             raise _Pruned(len(costs))
-    return aggregate(spec, costs)
+    return done(aggregate(spec, costs))
 
 
 class _Pruned(Exception):
@@ -633,8 +666,12 @@ def optimize(t: Tuning, storage: str, n_trials: int | None = None, study_name: s
             trial.report(value, step)
             return trial.should_prune()
 
+        limits: dict[str, float] = {}
         try:
-            return evaluate(t, scenario, report if t.spec.study.pruner == "median" else None)
+            value = evaluate(t, scenario, report if t.spec.study.pruner == "median" else None, limits)
+            for k, v in limits.items():
+                trial.set_constraint(k, v)
+            return value
         except Infeasible as why:
             trial.set_user_attr(FAILURE, str(why))
             raise
@@ -662,7 +699,12 @@ def best(t: Tuning, study) -> tuple[Scenario, Any]:
     if not done:
         raise TuneFileError(f"study {study.study_name!r} has no completed trial (every trial failed "
                             "or was pruned); widen the gain ranges or relax the constraints")
-    tr = study.best_trial
+    try:
+        tr = study.best_trial
+    except ValueError:
+        raise TuneFileError(f"study {study.study_name!r} has no feasible completed trial (every "
+                            "completed trial breaks a constraint); widen the gain ranges or relax "
+                            "the constraints") from None
     s = apply(t.base, t.params, tr.params)
     label = f"tuned ({t.spec.objective.error}, trial {tr.number})"
     return s.model_copy(update={"name": f"{t.base.name} {label}",
@@ -690,10 +732,14 @@ def summary(t: Tuning, scenario: Scenario) -> dict:
     if nom.status == "ok":
         out["nominal"] = {k: nom.metrics[k] for k in COLUMNS[1:]}
         out["nominal"]["cost"] = cost(t.spec, nom.metrics)
+    limits: dict[str, float] = {}
     try:
-        out["objective"] = evaluate(t, scenario)
+        out["objective"] = evaluate(t, scenario, constraints=limits)
     except Infeasible as why:
         out["reason"] = str(why)
+    broken = {k: v for k, v in limits.items() if v > 0}
+    if broken:  # constrained mode: a value, but infeasible
+        out["reason"] = "; ".join(f"{k} exceeded by {v:.4g} (worst run)" for k, v in broken.items())
     hold = sample_set(t, scenario, "holdout")
     if hold:
         items = simulate_batch(hold)

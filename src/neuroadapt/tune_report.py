@@ -72,6 +72,7 @@ def trial_rows(study) -> list[dict]:
     out = []
     for tr in study.get_trials(deepcopy=False):
         row = {"number": tr.number, "state": tr.state.name, "value": tr.value,
+               "feasible": all(v <= 0 for v in tr.constraints.values()) if tr.state.name == "COMPLETE" else "",
                "worker": tr.user_attrs.get("worker", ""),
                "reason": tr.user_attrs.get(_t.FAILURE) or tr.user_attrs.get("interrupted", "")}
         row.update({f"param {k}": v for k, v in tr.params.items()})
@@ -87,7 +88,12 @@ def history_figure(study, before_value: float, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
-    done = [(tr.number, tr.value) for tr in study.get_trials(deepcopy=False) if tr.state.name == "COMPLETE"]
+    complete = [tr for tr in study.get_trials(deepcopy=False) if tr.state.name == "COMPLETE"]
+    done = [(tr.number, tr.value) for tr in complete if all(v <= 0 for v in tr.constraints.values())]
+    broke = [(tr.number, tr.value) for tr in complete if any(v > 0 for v in tr.constraints.values())]
+    if broke:
+        bx, by = zip(*broke)
+        ax.plot(bx, by, "x", ms=4, color="tab:gray", label="breaks a constraint")
     failed = [tr.number for tr in study.get_trials(deepcopy=False) if tr.state.name in ("FAIL", "PRUNED")]
     if done:
         x, y = zip(*sorted(done))
