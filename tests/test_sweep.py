@@ -319,3 +319,20 @@ def test_effort_matching_on_a_falling_branch(tmp_path):
     plan = sweep.load_plan(out)
     assert 0.1 < plan.effort["slnn"]["scale"] < 3.0
     assert abs(na.simulate(plan.bases["slnn"]).metrics["rms_tau"] - target) <= 0.01 * target
+
+
+def test_realism_fields_are_sweepable(tmp_path):
+    """Sensor noise and its seed, drawn per sample, reach the scenario; replay is exact."""
+    over = {"simulation.horizon": 1.0, "simulation.dt": 5e-4, "controller.period": 1e-3}
+    d = sweep.from_dict(definition(samples=3, controllers=["pid"], base={"preset": "thesis-2link", "overrides": over},
+                                   params=[{"path": "sensors.noise_q", "kind": "uniform", "low": 0.0, "high": 0.01},
+                                           {"path": "sensors.seed", "kind": "integers", "low": 0, "high": 1000}]))
+    out = sweep.run(d, tmp_path / "o", progress=False, report=False)
+    df = pd.read_parquet(out / "samples.parquet")
+    assert df["in:sensors.seed"].dtype == "int64" and df["in:sensors.seed"].between(0, 1000).all()
+    assert df["in:sensors.noise_q"].between(0.0, 0.01).all()
+    plan = sweep.load_plan(out)
+    for i in range(3):
+        s = sweep.sample_scenario(plan, i, "pid")
+        assert s.sensors.seed == df.loc[i, "in:sensors.seed"]
+        assert sweep.replay(out, i)[0]["identical"] is True
