@@ -80,7 +80,7 @@ def trial_rows(study) -> list[dict]:
     return out
 
 
-def history_figure(study, before_value: float, path: Path) -> None:
+def history_figure(study, before_value: float, path: Path, before_label: str = "starting gains") -> None:
     """Objective per trial, best so far, failed trials, and the starting gains' value."""
     import matplotlib
 
@@ -107,7 +107,7 @@ def history_figure(study, before_value: float, path: Path) -> None:
         if positive:
             ax.set_yscale("log")
     if math.isfinite(before_value):
-        ax.axhline(before_value, ls="--", color="tab:gray", label="starting gains")
+        ax.axhline(before_value, ls="--", color="tab:gray", label=before_label)
     for i, n in enumerate(failed):
         ax.axvline(n, color="tab:red", alpha=0.25, lw=1, label="failed / pruned" if i == 0 else None)
     ax.set_xlabel("trial")
@@ -190,7 +190,8 @@ def write(t: "_t.Tuning", study, out: Path) -> dict:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(trials)
-    history_figure(study, before["objective"], out / "history.png")
+    history_figure(study, before["objective"], out / "history.png",
+                   "starting gains" + (" (infeasible)" if before["reason"] else ""))
     imp, why = importances(study, len(t.params))
     if imp is not None:
         importance_figure(imp, out / "importance.png")
