@@ -336,3 +336,26 @@ def test_realism_fields_are_sweepable(tmp_path):
         s = sweep.sample_scenario(plan, i, "pid")
         assert s.sensors.seed == df.loc[i, "in:sensors.seed"]
         assert sweep.replay(out, i)[0]["identical"] is True
+
+
+def test_base_file_and_labelled_controllers(tmp_path):
+    """base.file is relative to the sweep file; two labelled variants of one kind, each with
+    its own overrides, keep the file's order."""
+    sc = na.preset("thesis-2link", controller="pid", overrides=BASE["overrides"])
+    (tmp_path / "cases").mkdir()
+    sc.with_overrides({"plant.fv1": 4.0}).to_toml(tmp_path / "cases" / "arm.toml")
+    d = definition(samples=2, chunk_size=2, params=PARAMS[:1], base={"file": "cases/arm.toml"},
+                   controllers=[{"kind": "adaptive", "label": "adaptive-K20", "overrides": {"controller.K": 20.0}},
+                                {"kind": "adaptive", "label": "adaptive-K5"}])
+    f = write_toml(tmp_path / "s.toml", d)
+    r = runner.invoke(app, ["sweep", str(f), "--out", str(tmp_path / "o"), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    df = pd.read_parquet(tmp_path / "o" / "samples.parquet")
+    assert list(df["controller"]) == ["adaptive-K20", "adaptive-K5"] * 2
+    plan = sweep.load_plan(tmp_path / "o")
+    s20, s5 = (sweep.sample_scenario(plan, 1, lb) for lb in ("adaptive-K20", "adaptive-K5"))
+    assert (s20.controller.K, s5.controller.K) == (20.0, 5.0)
+    assert s20.plant.fv1 == s5.plant.fv1 == 4.0
+    assert s20.actuator.deadzone.d_plus == s5.actuator.deadzone.d_plus == df.loc[2, "in:actuator.deadzone.d_plus"]
+    ise = df.set_index(["sample", "controller"])["ise"]
+    assert ise[(1, "adaptive-K20")] < ise[(1, "adaptive-K5")]  # a higher gain on r tracks closer
