@@ -523,19 +523,27 @@ def _dask(payload: dict, todo: list[int], scheduler: str, workers: int | None, d
             cluster.close()
 
 
-def _progress(total: int, completed: int, enabled: bool):
+def _progress(completed: int, enabled: bool):
+    """A rich progress bar: samples done, rate and ETA over this run (chunks of a resumed
+    run that were already done count as done, not in the rate)."""
+    import datetime
+
     from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn,
-                               TimeElapsedColumn, TimeRemainingColumn)
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, ProgressColumn, TextColumn, TimeElapsedColumn
     from rich.text import Text
 
-    class Rate(ProgressColumn):
+    class RateEta(ProgressColumn):
+        # chunks finish in bursts: rich's windowed speed would swing, so rate = done / elapsed
         def render(self, task):
-            return Text("–" if task.speed is None else f"{task.speed:.2f} samples/s")
+            done, elapsed = task.completed - completed, task.elapsed or 0.0
+            if done <= 0 or elapsed <= 0:
+                return Text("– samples/s, ETA –")
+            rate = done / elapsed
+            eta = datetime.timedelta(seconds=round((task.total - task.completed) / rate))
+            return Text(f"{rate:.3g} samples/s, ETA {eta}")
 
     return Progress(TextColumn("[bold]sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("samples"),
-                    Rate(), TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(),
-                    console=Console(stderr=True), disable=not enabled)
+                    TimeElapsedColumn(), RateEta(), console=Console(stderr=True), disable=not enabled)
 
 
 def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str | None = None,
@@ -575,7 +583,7 @@ def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str
     todo = [k for k in range(p.n_chunks) if k not in finished]
     done_samples = sum(len(p.chunk_range(k)) for k in finished)
     payload = p.payload()
-    with _progress(d.samples, done_samples, progress) as bar:
+    with _progress(done_samples, progress) as bar:
         task = bar.add_task("sweep", total=d.samples, completed=done_samples)
 
         def done(k: int, rows: list[dict]) -> None:
