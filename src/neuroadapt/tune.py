@@ -669,8 +669,9 @@ def optimize(t: Tuning, storage: str, n_trials: int | None = None, study_name: s
         limits: dict[str, float] = {}
         try:
             value = evaluate(t, scenario, report if t.spec.study.pruner == "median" else None, limits)
-            for k, v in limits.items():
-                trial.set_constraint(k, v)
+            if t.spec.constraints.mode == "constrained":
+                for k, v in limits.items():
+                    trial.set_constraint(k, v)
             return value
         except Infeasible as why:
             trial.set_user_attr(FAILURE, str(why))
