@@ -26,6 +26,7 @@ objective, the constraints, an optional Monte Carlo set and the study settings::
     [constraints]
     max_tau = 50.0                     # actuator limit on max_t |τ| [N m]
     max_rms_tau = 5.0                  # effort budget on the RMS torque [N m]
+    mode = "fail"                      # fail: FAIL the trial | constrained: Optuna constraints (TPE)
 
     [monte_carlo]
     samples = 8                        # tuning set: sample(base, param, seed, i), i < samples
