@@ -42,6 +42,9 @@ def test_frozen():
     ({"controller.kind": "state_feedback"}, "state_feedback"),
     ({"plant.p1": 0.1}, "plant"),
     ({"simulation.method": "euler"}, "simulation.method"),
+    ({"simulation.dt": True}, "simulation.dt"),
+    ({"controller.K": "5"}, "controller.mlnn.K"),
+    ({"reference.offset": [1.0, False]}, "reference.offset[1]"),
 ])
 def test_bad_scenarios_name_the_field(overrides, field):
     with pytest.raises(na.ScenarioError) as info:

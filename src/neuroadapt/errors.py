@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 
@@ -18,16 +20,21 @@ class ScenarioError(ValueError):
         problems = []
         lines = []
         for e in err.errors(include_url=False):
-            loc = ".".join(str(p) for p in e["loc"] if not isinstance(p, int) or True)
+            loc = ".".join(str(p) for p in e["loc"])
             loc = f"{prefix}{loc}" if loc else prefix.rstrip(".") or "(scenario)"
             value = e.get("input")
+            # the number-type check of _config.Config runs on the section and names its field
+            m = re.match(r"Value error, field '([^']+)' (.*)$", e["msg"], re.S)
+            if m:
+                loc, e = f"{loc}.{m.group(1)}", {**e, "msg": m.group(2), "type": "number_type"}
+                value = None
             shown = repr(value)
             if len(shown) > 80:
                 shown = shown[:77] + "..."
             problems.append({"field": loc, "value": shown, "message": e["msg"]})
             # a cross-field rule (a model validator) gets the whole section as input: its
             # message names the fields and values itself
-            whole = e["type"] == "value_error" and isinstance(value, dict)
+            whole = (e["type"] == "value_error" and isinstance(value, dict)) or e["type"] == "number_type"
             lines.append(f"field '{loc}': {e['msg']}" + ("" if whole else f" (got {shown})"))
         return cls("invalid scenario:\n  " + "\n  ".join(lines), problems)
 
