@@ -137,6 +137,15 @@ def _true_params(s: Scenario) -> np.ndarray | None:
     return m.theta[:5]
 
 
+def _theta_error(s: Scenario, states: dict[str, np.ndarray]) -> np.ndarray | None:
+    """‖θ̂ − θ‖ along the recorded states (rigid-body part), or None without a θ̂."""
+    theta = _true_params(s)
+    if theta is None:
+        return None
+    est = states["Phi_hat" if "Phi_hat" in states else "theta_hat"][:, :theta.size]
+    return np.linalg.norm(est - theta, axis=1)
+
+
 def _state_dict(a: Assembled, X: np.ndarray) -> dict[str, np.ndarray]:
     out = {}
     for name, (off, shape) in a.states.items():
@@ -219,10 +228,8 @@ def simulate(scenario: Scenario) -> Result:
     wall = time.perf_counter() - start
     n = a.n
     states = _state_dict(a, X)
-    theta = _true_params(scenario)
-    if theta is not None:
-        est = states["Phi_hat" if "Phi_hat" in states else "theta_hat"][:, :theta.size]
-        err = np.linalg.norm(est - theta, axis=1)
+    err = _theta_error(scenario, states)
+    if err is not None:
         states["theta_error"] = err
         m["theta_error_final"] = float(err[-1])
     m.update(a.info)
@@ -256,13 +263,10 @@ def _pad_rows(arrays: list[np.ndarray]) -> np.ndarray:
 
 def _batch_metrics(s: Scenario, a: Assembled, acc: np.ndarray, x_end: np.ndarray) -> dict:
     """The metrics of :func:`simulate` from a batch row (same formulas, same order)."""
-    m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1,
-                                   s.controller.kind in ("adaptive", "composite", "slnn", "mlnn"))
-    theta = _true_params(s)
-    if theta is not None:
-        st = _state_dict(a, x_end[None, :])
-        est = st["Phi_hat" if "Phi_hat" in st else "theta_hat"][:, :theta.size]
-        m["theta_error_final"] = float(np.linalg.norm(est - theta, axis=1)[-1])
+    m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1, s.controller.kind in ESTIMATING)
+    err = _theta_error(s, _state_dict(a, x_end[None, :]))
+    if err is not None:
+        m["theta_error_final"] = float(err[-1])
     m.update(a.info)
     return m
 
