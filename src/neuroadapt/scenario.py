@@ -328,17 +328,7 @@ class Scenario(Config):
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Scenario":
-        path = Path(path)
-        try:
-            text = path.read_bytes().decode("utf-8")
-        except UnicodeDecodeError:
-            raise ScenarioError(f"{path}: not a UTF-8 text (TOML) file") from None
-        except OSError as err:
-            raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+        data = read_toml(path, "scenario file")
         if not data:
             raise ScenarioError(f"{path}: empty scenario file (expected sections such as [plant], [controller])")
         return cls.from_dict(data)
@@ -351,6 +341,22 @@ class Scenario(Config):
         for path, value in overrides.items():
             set_path(data, path, value)
         return Scenario.from_dict(data)
+
+
+def read_toml(path: str | Path, what: str, error: type[ScenarioError] = ScenarioError) -> dict:
+    """The TOML file ``path`` as a dict; an unreadable or invalid file raises ``error``
+    with a message that starts with ``what`` (e.g. "sweep file") and the path."""
+    path = Path(path)
+    try:
+        return tomllib.loads(path.read_bytes().decode("utf-8"))
+    except FileNotFoundError:
+        raise error(f"{what} {str(path)!r} does not exist") from None
+    except UnicodeDecodeError:
+        raise error(f"{what} {path}: not a UTF-8 text (TOML) file") from None
+    except OSError as err:
+        raise error(f"{what} {path}: cannot read: {err.strerror}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise error(f"{what} {path}: not valid TOML: {err}") from None
 
 
 def _matrix_shapes(c, n: int) -> dict[str, tuple[int, ...]]:

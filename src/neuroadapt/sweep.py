@@ -47,7 +47,6 @@ import hashlib
 import json
 import math
 import os
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Literal
@@ -60,7 +59,7 @@ from ._config import Config
 from ._kernels import _source_hash
 from .controllers import KINDS
 from .errors import ScenarioError, SimulationDiverged
-from .scenario import PRESETS, Scenario, preset
+from .scenario import PRESETS, Scenario, preset, read_toml
 from .simulate import simulate, simulate_batch
 
 FORMAT = 1
@@ -167,16 +166,7 @@ class SweepDef(Config):
 def load(path: str | Path) -> tuple[SweepDef, Path]:
     """Read and validate a sweep file; returns the definition and the file's folder."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise ScenarioError(f"sweep file {str(path)!r} does not exist") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: not a UTF-8 text (TOML) file") from None
-    except OSError as err:
-        raise ScenarioError(f"{path}: cannot read: {err.strerror}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise ScenarioError(f"{path}: not valid TOML: {err}") from None
+    data = read_toml(path, "sweep file")
     return from_dict(data, source=str(path)), path.resolve().parent
 
 

@@ -49,7 +49,6 @@ objective, the constraints, an optional Monte Carlo set and the study settings::
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -59,7 +58,7 @@ from pydantic import Field, ValidationError, model_validator
 from . import sampling
 from ._config import Config
 from .errors import ScenarioError
-from .scenario import PRESETS, Scenario, preset
+from .scenario import PRESETS, Scenario, preset, read_toml
 
 ERRORS = ("ise", "iae", "itae")
 EFFORTS = ("none", "int_tau2", "rms_tau")
@@ -223,16 +222,7 @@ def from_dict(data: dict, source: str = "(dict)", root: Path | None = None, name
 def load(path: str | Path) -> Tuning:
     """Read and validate a tune file (TOML).  Raises :class:`TuneFileError`."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_bytes().decode("utf-8"))
-    except FileNotFoundError:
-        raise TuneFileError(f"tune file {str(path)!r} does not exist") from None
-    except UnicodeDecodeError:
-        raise TuneFileError(f"tune file {path}: not a UTF-8 text (TOML) file") from None
-    except OSError as err:
-        raise TuneFileError(f"tune file {path}: cannot read: {err.strerror}") from None
-    except tomllib.TOMLDecodeError as err:
-        raise TuneFileError(f"tune file {path}: not valid TOML: {err}") from None
+    data = read_toml(path, "tune file", TuneFileError)
     return from_dict(data, str(path), path.parent, path.stem)
 
 
