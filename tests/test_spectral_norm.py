@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neuroadapt._kernels.controllers import spectral_norm
+from neuroadapt._kernels.spectral import spectral_norm
 
 EPS = np.finfo(float).eps
 

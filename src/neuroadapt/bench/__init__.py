@@ -45,7 +45,7 @@ sin, cos, exp counted separately as "transcendentals" and also as one flop each)
   Ŵ̇ and Ŵr (2·11 + 2·22 + 44 = 110), V̂̇ (3·11·10 = 330): ``≈ 775`` + L exp;
   ‖Ŵ‖ (11 × 2, closed form 2×2 Gram): 76.
   Thesis variant: ‖V̂‖₂ by one certified Rayleigh-quotient step
-  (:func:`neuroadapt._kernels.controllers.spectral_norm`): Gram VᵀV 2·55·11 = 1 210,
+  (:func:`neuroadapt._kernels.spectral.spectral_norm`): Gram VᵀV 2·55·11 = 1 210,
   two Rayleigh quotients 2·2k² = 400, LU of G − ρI ≈ 2k³/3 + k²/2 ≈ 715, Cholesky
   certificate ≈ k³/3 + k²/2 ≈ 385: ``≈ 2 700``.  Corrected variant: Frobenius
   norms 2·110 + 2·22 = 264 (replacing the 76 and the 2 700) and σ-modification

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .._kernels import controllers as _k
+from .._kernels import spectral as _k
 
 
 @njit(cache=True)
