@@ -288,7 +288,10 @@ def test_sigkill_then_rerun_continues_the_study(tmp_path):
     numbers = [tr.number for tr in final]
     assert numbers == list(range(len(final)))  # each trial recorded once
     complete = {tr.number: (tr.params, tr.value) for tr in final if tr.state.name == "COMPLETE"}
-    assert len(complete) == n  # none lost: exactly the requested total
+    # none lost: exactly the requested total of counted trials (a trial may fail a
+    # constraint, with its reason; that one counts too)
+    assert sum(1 for tr in final if T.counted(tr)) == n, [(tr.number, tr.state.name, tr.user_attrs)
+                                                          for tr in final if tr.state.name != "COMPLETE"]
     for k, v in complete1.items():  # the first run's trials are kept as they were
         assert complete[k] == v
     assert all(tr.state.name in ("COMPLETE", "FAIL") for tr in final)

@@ -142,8 +142,8 @@ def _theta_error(s: Scenario, states: dict[str, np.ndarray]) -> np.ndarray | Non
     theta = _true_params(s)
     if theta is None:
         return None
-    est = states["Phi_hat" if "Phi_hat" in states else "theta_hat"][:, :theta.size]
-    return np.linalg.norm(est - theta, axis=1)
+    d = states["Phi_hat" if "Phi_hat" in states else "theta_hat"][:, :theta.size] - theta
+    return np.sqrt(np.einsum("ij,ij->i", d, d))
 
 
 def _state_dict(a: Assembled, X: np.ndarray) -> dict[str, np.ndarray]:
@@ -166,7 +166,7 @@ def _rk4(s: Scenario, a: Assembled):
     N = sim.n_steps
     n_rec = N // sim.stride + 1
     rec_x = np.empty((n_rec, a.x0.size))
-    rec_aux = np.empty((n_rec, _l.N_AUX, a.n))
+    rec_aux = np.empty((_l.N_AUX, n_rec, a.n))  # signal-major: each signal contiguous
     acc = np.zeros((_l.N_ACC, a.n))
     status, k, x = _l.integrate(a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N,
                                 sim.stride, sim.divergence_bound, rec_x, rec_aux, acc, a.sp, a.hs.copy())
@@ -202,12 +202,12 @@ def _solve_ivp(s: Scenario, a: Assembled):
             t_bad, x_bad = float(sol.t_events[0][0]), sol.y_events[0][0]
         raise _diverged(a, t_bad, x_bad, bound)
     X = sol.y.T.copy()
-    aux = np.empty((t_rec.size, _l.N_AUX, a.n))
+    aux = np.empty((_l.N_AUX, t_rec.size, a.n))
     for i, (ti, xi) in enumerate(zip(t_rec, X)):
-        aux[i] = _l.rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1]
+        aux[:, i] = _l.rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1][:_l.N_AUX]
     has_est = s.controller.kind in ESTIMATING
-    m = _metrics.from_signals(t_rec, aux[:, _l.E], aux[:, _l.R], aux[:, _l.TAU], aux[:, _l.U],
-                              aux[:, _l.F_HAT] if has_est else None, aux[:, _l.F_TRUE] if has_est else None)
+    m = _metrics.from_signals(t_rec, aux[_l.E], aux[_l.R], aux[_l.TAU], aux[_l.U],
+                              aux[_l.F_HAT] if has_est else None, aux[_l.F_TRUE] if has_est else None)
     m["nfev"] = int(sol.nfev)
     return t_rec, X, aux, m
 
@@ -236,10 +236,10 @@ def simulate(scenario: Scenario) -> Result:
     info = {"wall_time_s": wall, "method": scenario.simulation.method, "n_steps": scenario.simulation.n_steps,
             "n_states": int(a.x0.size), **a.info}
     return Result(scenario=scenario, t=t, q=X[:, :n], qd=X[:, n:2 * n],
-                  q_des=aux[:, _l.Q_DES].copy(), qd_des=aux[:, _l.QD_DES].copy(), qdd_des=aux[:, _l.QDD_DES].copy(),
-                  e=aux[:, _l.E].copy(), r=aux[:, _l.R].copy(), tau=aux[:, _l.TAU].copy(), u=aux[:, _l.U].copy(),
-                  tau_in=aux[:, _l.TAU_IN].copy(), f_hat=aux[:, _l.F_HAT].copy(), f_true=aux[:, _l.F_TRUE].copy(),
-                  d_plus=aux[:, _l.D_PLUS].copy(), d_minus=aux[:, _l.D_MINUS].copy(),
+                  q_des=aux[_l.Q_DES], qd_des=aux[_l.QD_DES], qdd_des=aux[_l.QDD_DES],
+                  e=aux[_l.E], r=aux[_l.R], tau=aux[_l.TAU], u=aux[_l.U],
+                  tau_in=aux[_l.TAU_IN], f_hat=aux[_l.F_HAT], f_true=aux[_l.F_TRUE],
+                  d_plus=aux[_l.D_PLUS], d_minus=aux[_l.D_MINUS],
                   states=states, metrics=m, info=info)
 
 

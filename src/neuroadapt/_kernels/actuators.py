@@ -53,7 +53,7 @@ EL_SMOOTH_DEADZONE = 5
 EL_BACKLASH_INVERSE = 6
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def deadzone(u, d_plus, d_minus):
     """τ_in = u − d⁺ (u > d⁺); 0 (d⁻ ≤ u ≤ d⁺); u − d⁻ (u < d⁻)   (3.1)."""
     if u > d_plus:
@@ -63,7 +63,7 @@ def deadzone(u, d_plus, d_minus):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def inverse_deadzone(tau, dbar_plus, dbar_minus):
     """u = τ + d̄⁺ (τ > 0); 0 (τ = 0); τ + d̄⁻ (τ < 0)   (3.2), block Inv_DZ."""
     if tau > 0.0:
@@ -73,7 +73,7 @@ def inverse_deadzone(tau, dbar_plus, dbar_minus):
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def saturation(u, u_max):
     """sat(u) = max(−u_max, min(u_max, u))."""
     if u > u_max:
@@ -83,7 +83,7 @@ def saturation(u, u_max):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def deadband(u, width, center):
     """y = c (|u − c| ≤ w); u (|u − c| > w): no output change inside the band.
 
@@ -95,7 +95,7 @@ def deadband(u, width, center):
     return u
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def backlash(v_prev, u, width):
     """Play operator of width b: v = min(u + b/2, max(u − b/2, v_prev)).
 
@@ -112,7 +112,7 @@ def backlash(v_prev, u, width):
     return v_prev
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def backlash_inverse(tau, tau_prev, u_prev, width):
     """Backlash inverse: u = τ + b/2 (τ rising), τ − b/2 (τ falling), u_prev (τ held).
 
@@ -126,7 +126,7 @@ def backlash_inverse(tau, tau_prev, u_prev, width):
     return u_prev
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def smooth_deadzone(u, d_plus, d_minus, eps):
     """Smooth approximation of (3.1), for analysis only (not the thesis model):
 
@@ -139,7 +139,7 @@ def smooth_deadzone(u, d_plus, d_minus, eps):
     return eps * (softplus(a) - softplus(b))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def softplus(a):
     """ln(1 + e^a) without overflow."""
     if a > 0.0:
@@ -147,7 +147,7 @@ def softplus(a):
     return np.log1p(np.exp(a))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def widths(ap, t, j, n):
     """Deadzone widths (d⁺(t), d⁻(t)) of joint ``j``; (0, 0) where it is off."""
     kind = int(ap[0])
@@ -167,7 +167,7 @@ def widths(ap, t, j, n):
     return ap[base], ap[base + 1]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def chain_element(ap, i, j, n, u, hs, step, commit):
     """Output of the chain element at ``ap[i]`` for joint ``j`` and input ``u``."""
     kind = int(ap[i])
@@ -212,45 +212,56 @@ def chain_element(ap, i, j, n, u, hs, step, commit):
     return u
 
 
-@njit(cache=True)
-def apply_step(ap, t, tau, u, tau_in, d_plus, d_minus, hs, commit):
-    """Controller torque τ → command u (inverse deadzone) → chain → deadzone → τ_in.
+@njit(cache=True, _nrt=False)
+def joint_step(ap, j, n, tau, d_plus, d_minus, hs, step, commit):
+    """Joint ``j``: controller torque τ → command u (inverse deadzone) → chain →
+    deadzone with widths (d⁺, d⁻) → τ_in.  Returns ``(u, τ_in)``."""
+    u = inverse_deadzone(tau, ap[2], ap[3]) if ap[1] != 0.0 else tau
+    v = u
+    c0 = int(ap[CHAIN_AT])
+    i = c0 + 1
+    for _ in range(int(ap[c0])):
+        v = chain_element(ap, i, j, n, v, hs, step, commit)
+        i += 3 + int(ap[i + 2])
+    return u, deadzone(v, d_plus, d_minus)
+
+
+@njit(cache=True, _nrt=False)
+def apply_rows(ap, sig, tau_row, u_row, tau_in_row, dp_row, dm_row, hs, commit):
+    """:func:`joint_step` for every joint on rows of the signal array ``sig`` (the
+    widths already in rows ``dp_row``, ``dm_row``).
 
     ``hs`` holds the chain's discrete states (``hs[0]``: committed steps so far);
     ``commit`` is True once per fine step (its first RK4 stage), which advances them.
     """
-    n = tau.shape[0]
-    c0 = int(ap[CHAIN_AT])
-    n_el = int(ap[c0])
+    n = sig.shape[1]
     step = int(hs[0])
     for j in range(n):
-        if ap[1] != 0.0:
-            u[j] = inverse_deadzone(tau[j], ap[2], ap[3])
-        else:
-            u[j] = tau[j]
-        v = u[j]
-        i = c0 + 1
-        for _ in range(n_el):
-            v = chain_element(ap, i, j, n, v, hs, step, commit)
-            i += 3 + int(ap[i + 2])
-        dp, dm = widths(ap, t, j, n)
-        d_plus[j] = dp
-        d_minus[j] = dm
-        tau_in[j] = deadzone(v, dp, dm)
+        sig[u_row, j], sig[tau_in_row, j] = joint_step(ap, j, n, sig[tau_row, j], sig[dp_row, j],
+                                                       sig[dm_row, j], hs, step, commit)
     if commit:
         hs[0] = step + 1
 
 
+@njit(cache=True, _nrt=False)
+def widths_into(ap, t, n, sig, dp_row, dm_row):
+    """The deadzone widths at t into rows ``dp_row``, ``dm_row`` of ``sig``."""
+    for j in range(n):
+        sig[dp_row, j], sig[dm_row, j] = widths(ap, t, j, n)
+
+
 @njit(cache=True)
 def drive(ap, tau_seq, hs, tau_in_seq, u_seq):
-    """Feed a command sequence τ_k (rows, shape (K, n)) through :func:`apply_step`, one
+    """Feed a command sequence τ_k (rows, shape (K, n)) through the actuator, one
     committed step per row at t_k = k (deadzone widths of profile kind 0 or constant
     only make sense here); writes τ_in and u per row.  For tests and plots."""
     n = tau_seq.shape[1]
-    dp = np.zeros(n)
-    dm = np.zeros(n)
     for k in range(tau_seq.shape[0]):
-        apply_step(ap, float(k), tau_seq[k], u_seq[k], tau_in_seq[k], dp, dm, hs, True)
+        step = int(hs[0])
+        for j in range(n):
+            dp, dm = widths(ap, float(k), j, n)
+            u_seq[k, j], tau_in_seq[k, j] = joint_step(ap, j, n, tau_seq[k, j], dp, dm, hs, step, True)
+        hs[0] = step + 1
 
 
 @njit(cache=True)

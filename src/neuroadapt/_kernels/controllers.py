@@ -2,6 +2,11 @@
 params) to the controller torque τ, the derivative of its own states, and (for the
 adaptive and neural laws) its estimate f̂ of the unknown dynamics f in M ṙ = f + τ − C r.
 
+Calling convention (no array views in the hot path, see :mod:`.signals`): a law reads
+the measurement, the reference, e and ė from rows of the signal array ``sig`` and
+writes r, τ, f̂ and f_rigid there; its states are ``xv[xo:xo + n_states]`` and their
+derivatives go to ``dxv[dxo:…]``; ``work`` is flat scratch indexed by offsets.
+
 Controller parameter arrays ``cp`` always start with α (the filtered-error gain,
 r = ė + α e (5.2); for laws that do not use r it only sets the reported r).
 The layouts after it are written once, in :mod:`neuroadapt.controllers`, by the
@@ -14,6 +19,7 @@ import numpy as np
 from numba import njit
 
 from . import plants, references
+from .signals import E, E_DOT, F_HAT, F_TRUE, Q_DES, Q_M, QD_DES, QD_M, QDD_DES, R, TAU
 from .spectral import NORM_FROBENIUS, NORM_SPECTRAL, matrix_norm  # noqa: F401 (re-exported)
 
 OPEN_LOOP = 0
@@ -31,10 +37,8 @@ LEAK_SIGMA_E = 2
 DERIV_THESIS = 0  # 0.5 (1 − σ²), the MLNN block's formula (SPEC row 1)
 DERIV_LOGISTIC = 1  # σ (1 − σ)
 
-# work[0:SCRATCH] is scratch for the small vectors of the regressor; the rest of
-# ``work`` is scratch of the law.  ``warm`` carries values from one evaluation to the
-# next: the warm start of the spectral-norm iteration (:mod:`.spectral`).
-SCRATCH = 8
+# ``warm`` carries values from one evaluation to the next: the warm start of the
+# spectral-norm iteration (:mod:`.spectral`).
 
 
 @njit(cache=True)
@@ -58,24 +62,35 @@ def n_states(ckind, plant_kind, cp):
 
 
 @njit(cache=True)
-def leakage(kind, sigma, e):
+def work_size(ckind, plant_kind, cp):
+    """Length of the laws' flat scratch ``work``."""
+    n = plants.n_joints(plant_kind)
+    p = plants.n_params(plant_kind)
+    L = int(cp[1]) if ckind == SLNN or ckind == MLNN else 0
+    # regressors (3 n p: composite), the neural input (1 + 5n), the MLNN's vectors
+    # (4 L + 2), and the spectral norm's scratch (at most 3 L² + 3 L)
+    return 3 * n * p + 2 * n + (1 + 5 * n) + 4 * L + 2 + 3 * L * L + 3 * L
+
+
+@njit(cache=True, _nrt=False)
+def leakage(kind, sigma, sig):
     """Leakage factor ℓ in θ̂̇ = … − Γ ℓ θ̂: 0, σ, or σ‖e‖ (the blocks' e-modification)."""
     if kind == LEAK_SIGMA:
         return sigma
     if kind == LEAK_SIGMA_E:
         s = 0.0
-        for j in range(e.shape[0]):
-            s += e[j] * e[j]
+        for j in range(sig.shape[1]):
+            s += sig[E, j] * sig[E, j]
         return sigma * np.sqrt(s)
     return 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def logistic(a):
     return 1.0 / (1.0 + np.exp(-a))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def activation_derivative(s, kind):
     """σ̂' from the unit's output s = σ(a): 0.5 (1 − s²) (MLNN block) or s (1 − s)."""
     if kind == DERIV_THESIS:
@@ -83,262 +98,255 @@ def activation_derivative(s, kind):
     return s * (1.0 - s)
 
 
-@njit(cache=True)
-def nn_input(q, qd, q_des, qd_des, qdd_des, X):
-    """X = [1, q, q̇, q_d, q̇_d, q̈_d] (SLNN/MLNN blocks; 11 entries for two links)."""
-    n = q.shape[0]
-    X[0] = 1.0
+@njit(cache=True, _nrt=False)
+def nn_input(sig, X, xo):
+    """X = [1, q, q̇, q_d, q̇_d, q̈_d] into X[xo:xo + 1 + 5n] (SLNN/MLNN blocks; 11
+    entries for two links)."""
+    n = sig.shape[1]
+    X[xo] = 1.0
     for j in range(n):
-        X[1 + j] = q[j]
-        X[1 + n + j] = qd[j]
-        X[1 + 2 * n + j] = q_des[j]
-        X[1 + 3 * n + j] = qd_des[j]
-        X[1 + 4 * n + j] = qdd_des[j]
+        X[xo + 1 + j] = sig[Q_M, j]
+        X[xo + 1 + n + j] = sig[QD_M, j]
+        X[xo + 1 + 2 * n + j] = sig[Q_DES, j]
+        X[xo + 1 + 3 * n + j] = sig[QD_DES, j]
+        X[xo + 1 + 4 * n + j] = sig[QDD_DES, j]
 
 
-@njit(cache=True)
-def regressor_control(plant_kind, q, qd, qd_des, qdd_des, e, e_dot, alpha, Y, work):
-    """The adaptive blocks' regressor Y(q, q̇, q_d, q̇_d) = −Y_SL(q, q̇, q̇_r, q̈_r) (5.5).
+@njit(cache=True, _nrt=False)
+def regressor_control(plant_kind, sig, c2, s2, alpha, Y, yo):
+    """The adaptive blocks' regressor Y(q, q̇, q_d, q̇_d) = −Y_SL(q, q̇, q̇_r, q̈_r) (5.5),
+    row-major (n × p) into Y[yo:yo + n p]; c2, s2 = cos, sin of the measured q₂.
 
     With q̇_r = q̇_d − α e and q̈_r = q̈_d − α ė, Y θ = −M q̈_r − C q̇_r − F_v q̇ − dz.
     """
-    n = q.shape[0]
-    v = work[0:n]
-    a = work[n:2 * n]
-    for j in range(n):
-        v[j] = qd_des[j] - alpha * e[j]
-        a[j] = qdd_des[j] - alpha * e_dot[j]
-    plants.slotine_li_regressor(plant_kind, q, qd, v, a, Y)
-    for i in range(Y.shape[0]):
-        for j in range(Y.shape[1]):
-            Y[i, j] = -Y[i, j]
+    n = sig.shape[1]
+    j2 = n - 1
+    plants.regressor_into(
+        plant_kind, c2, s2, sig[QD_M, 0], sig[QD_M, j2],
+        sig[QD_DES, 0] - alpha * sig[E, 0], sig[QD_DES, j2] - alpha * sig[E, j2],
+        sig[QDD_DES, 0] - alpha * sig[E_DOT, 0], sig[QDD_DES, j2] - alpha * sig[E_DOT, j2], Y, yo)
+    for i in range(n * plants.n_params(plant_kind)):
+        Y[yo + i] = -Y[yo + i]
 
 
-@njit(cache=True)
-def law(ckind, plant_kind, pp, cp, t, q, qd, q_des, qd_des, qdd_des, e, e_dot, r,
-        xc, dxc, tau, f_hat, f_rigid, work, warm):
+@njit(cache=True, _nrt=False)
+def f_rigid(plant_kind, pp, sig, Y, yo):
+    """f_rigid = Y θ with the true θ (dz = 0) from the regressor at Y[yo:], into sig[F_TRUE]."""
+    n = sig.shape[1]
+    p = plants.n_params(plant_kind)
+    for i in range(n):
+        fr = 0.0
+        for k in range(p - n):
+            fr += Y[yo + i * p + k] * pp[k]
+        sig[F_TRUE, i] = fr
+
+
+@njit(cache=True, _nrt=False)
+def law(ckind, plant_kind, pp, cp, t, sig, c2, s2, xv, xo, dxv, dxo, work, warm, record):
     """Evaluate one control law.  Returns True if the law has an estimate f̂.
 
-    Writes τ, the state derivative ``dxc``, r (5.2), and for estimating laws f̂ and
-    the true rigid-body part f_rigid = Y θ (dz = 0) of the same regressor.
-
-    Each law is its own small function; this one only dispatches.  (Small functions
-    also keep numba's reference counting of array arguments cheap: in one large
-    function with every law inline, the array views of all branches cost ≈ 0.25 µs
-    per call even for the PID.)
+    Writes r (5.2), τ, the state derivative ``dxv[dxo:]``, and for estimating laws f̂
+    and, if ``record`` (the signals are kept: first RK4 stage, sample instants), the true
+    rigid-body part f_rigid = Y θ (dz = 0) of the same regressor into ``sig[F_TRUE]``.
+    c2, s2: cos and sin of the measured q₂ (1, 0 for one link).
     """
-    n = q.shape[0]
+    n = sig.shape[1]
     alpha = cp[0]
     for j in range(n):
-        r[j] = e_dot[j] + alpha * e[j]
+        sig[R, j] = sig[E_DOT, j] + alpha * sig[E, j]
     if ckind == MLNN:
-        return law_mlnn(plant_kind, pp, cp, q, qd, q_des, qd_des, qdd_des, e, e_dot, r,
-                        xc, dxc, tau, f_hat, f_rigid, work, warm)
+        return law_mlnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, warm, record)
     if ckind == ADAPTIVE:
-        return law_adaptive(plant_kind, pp, cp, q, qd, qd_des, qdd_des, e, e_dot, r,
-                            xc, dxc, tau, f_hat, f_rigid, work)
+        return law_adaptive(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record)
     if ckind == PID:
-        return law_pid(cp, e, e_dot, xc, dxc, tau)
+        return law_pid(cp, sig, xv, xo, dxv, dxo)
     if ckind == SLNN:
-        return law_slnn(plant_kind, pp, cp, q, qd, q_des, qd_des, qdd_des, e, e_dot, r,
-                        xc, dxc, tau, f_hat, f_rigid, work)
+        return law_slnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record)
     if ckind == COMPOSITE:
-        return law_composite(plant_kind, pp, cp, q, qd, qd_des, qdd_des, e, e_dot, r,
-                             xc, dxc, tau, f_hat, f_rigid, work)
+        return law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record)
     if ckind == STATE_FEEDBACK:
         # τ = −K x + N q_d, x = [q, q̇]  (ControlInput block, (4.5))
-        tau[0] = -(cp[1] * q[0] + cp[2] * qd[0]) + cp[3] * q_des[0]
+        sig[TAU, 0] = -(cp[1] * sig[Q_M, 0] + cp[2] * sig[QD_M, 0]) + cp[3] * sig[Q_DES, 0]
         return False
     # OPEN_LOOP: τ(t) = offset + Σ a sin(ω t + φ): cp[1:] has the reference layout.
-    qq = work[SCRATCH:SCRATCH + n]
-    vv = work[SCRATCH + n:SCRATCH + 2 * n]
-    references.evaluate(cp[1:], t, n, tau, qq, vv)
-    return False
-
-
-@njit(cache=True)
-def law_pid(cp, e, e_dot, xc, dxc, tau):
-    """τ = −(K_p e + K_i ∫e + K_d ė), per joint (block Two Link PID); ẋ_c = e."""
-    n = e.shape[0]
     for j in range(n):
-        tau[j] = -(cp[1 + j] * e[j] + cp[1 + n + j] * xc[j] + cp[1 + 2 * n + j] * e_dot[j])
-        dxc[j] = e[j]
+        sig[TAU, j] = references.joint(cp[1:], t, j)[0]
     return False
 
 
-@njit(cache=True)
-def law_adaptive(plant_kind, pp, cp, q, qd, qd_des, qdd_des, e, e_dot, r, xc, dxc, tau,
-                 f_hat, f_rigid, work):
+@njit(cache=True, _nrt=False)
+def law_pid(cp, sig, xv, xo, dxv, dxo):
+    """τ = −(K_p e + K_i ∫e + K_d ė), per joint (block Two Link PID); ẋ_c = e."""
+    n = sig.shape[1]
+    for j in range(n):
+        e = sig[E, j]
+        sig[TAU, j] = -(cp[1 + j] * e + cp[1 + n + j] * xv[xo + j] + cp[1 + 2 * n + j] * sig[E_DOT, j])
+        dxv[dxo + j] = e
+    return False
+
+
+@njit(cache=True, _nrt=False)
+def law_adaptive(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     """Classical adaptive law (one link (4.17)–(4.23); two links (5.6)–(5.7))."""
     alpha = cp[0]
     K = cp[1]
     Gamma = cp[2]
-    ell = leakage(int(cp[4]), cp[3], e)
+    ell = leakage(int(cp[4]), cp[3], sig)
     if plant_kind == plants.ONE_LINK:
         # Y = [−q̇, −q̈_d + α ė], Φ = [B, J]: τ = −Y Φ̂ − K r,
         # Φ̂̇ = Γ Yᵀ r − Γ ℓ Φ̂  (4.17), (4.23), AdaptiveControl block
-        y0 = -qd[0]
-        y1 = -qdd_des[0] + alpha * e_dot[0]
-        f_hat[0] = y0 * xc[0] + y1 * xc[1]
-        f_rigid[0] = y0 * pp[1] + y1 * pp[0]
-        tau[0] = -f_hat[0] - K * r[0]
-        dxc[0] = Gamma * y0 * r[0] - Gamma * ell * xc[0]
-        dxc[1] = Gamma * y1 * r[0] - Gamma * ell * xc[1]
+        y0 = -sig[QD_M, 0]
+        y1 = -sig[QDD_DES, 0] + alpha * sig[E_DOT, 0]
+        r = sig[R, 0]
+        fh = y0 * xv[xo] + y1 * xv[xo + 1]
+        sig[F_HAT, 0] = fh
+        sig[F_TRUE, 0] = y0 * pp[1] + y1 * pp[0]
+        sig[TAU, 0] = -fh - K * r
+        dxv[dxo] = Gamma * y0 * r - Gamma * ell * xv[xo]
+        dxv[dxo + 1] = Gamma * y1 * r - Gamma * ell * xv[xo + 1]
         return True
     # τ = −Y θ̂ − k r, θ̂̇ = Γ Yᵀ r − Γ ℓ θ̂  (5.6), (5.7), AdaptiveController block
-    Y = work[SCRATCH:SCRATCH + 14].reshape((2, 7))
-    regressor_control(plant_kind, q, qd, qd_des, qdd_des, e, e_dot, alpha, Y, work)
+    regressor_control(plant_kind, sig, c2, s2, alpha, work, 0)
     for i in range(2):
         fh = 0.0
         fr = 0.0
         for k in range(7):
-            fh += Y[i, k] * xc[k]
+            fh += work[i * 7 + k] * xv[xo + k]
             if k < 5:
-                fr += Y[i, k] * pp[k]
-        f_hat[i] = fh
-        f_rigid[i] = fr
-        tau[i] = -fh - K * r[i]
+                fr += work[i * 7 + k] * pp[k]
+        sig[F_HAT, i] = fh
+        sig[F_TRUE, i] = fr
+        sig[TAU, i] = -fh - K * sig[R, i]
+    r0 = sig[R, 0]
+    r1 = sig[R, 1]
     for k in range(7):
-        dxc[k] = Gamma * (Y[0, k] * r[0] + Y[1, k] * r[1]) - Gamma * ell * xc[k]
+        dxv[dxo + k] = Gamma * (work[k] * r0 + work[7 + k] * r1) - Gamma * ell * xv[xo + k]
     return True
 
 
-@njit(cache=True)
-def law_composite(plant_kind, pp, cp, q, qd, qd_des, qdd_des, e, e_dot, r, xc, dxc, tau,
-                  f_hat, f_rigid, work):
+@njit(cache=True, _nrt=False)
+def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     """Composite adaptive law (Slotine & Li 1989; §3.3 filtering (3.5)–(3.17)).
 
     θ̂̇ = Γ Yᵀ r − Γ ℓ θ̂ + Γ_p Φ_Fᵀ ε, ε = τ_F − Φ_F θ̂,  Φ_F = G(q, q̇) + h,
     ḣ = −p_F h − p_F G + R,  τ̇_F = −p_F τ_F + τ.
     """
-    n = q.shape[0]
+    n = sig.shape[1]
     alpha = cp[0]
     K = cp[1]
     Gamma = cp[2]
-    ell = leakage(int(cp[4]), cp[3], e)
+    ell = leakage(int(cp[4]), cp[3], sig)
     pF = cp[5]
     Gamma_p = cp[6]
     p = plants.n_params(plant_kind)
-    off = SCRATCH
-    Y = work[off:off + n * p].reshape((n, p))
-    off += n * p
-    G = work[off:off + n * p].reshape((n, p))
-    off += n * p
-    R = work[off:off + n * p].reshape((n, p))
-    off += n * p
-    eps = work[off:off + n]
-    regressor_control(plant_kind, q, qd, qd_des, qdd_des, e, e_dot, alpha, Y, work)
-    plants.filter_regressors(plant_kind, q, qd, G, R)
-    theta_hat = xc[0:p]
-    h = xc[p:p + n * p].reshape((n, p))
-    tau_F = xc[p + n * p:p + n * p + n]
+    # work: Y (n p), G (n p), R (n p), ε (n), as (n, p) row-major blocks
+    Y0 = 0
+    G0 = n * p
+    R0 = 2 * n * p
+    e0 = 3 * n * p
+    regressor_control(plant_kind, sig, c2, s2, alpha, work, Y0)
+    # G, R at the measured (q, q̇): views are fine here (not a hot law)
+    G = work[G0:G0 + n * p].reshape((n, p))
+    Rr = work[R0:R0 + n * p].reshape((n, p))
+    plants.filter_regressors(plant_kind, sig[Q_M], sig[QD_M], G, Rr)
+    th0 = xo
+    h0 = xo + p
+    tf0 = xo + p + n * p
     for i in range(n):
         fh = 0.0
         fr = 0.0
         pred = 0.0
         for k in range(p):
-            fh += Y[i, k] * theta_hat[k]
+            y = work[Y0 + i * p + k]
+            fh += y * xv[th0 + k]
             if k < p - n:
-                fr += Y[i, k] * pp[k]
-            pred += (G[i, k] + h[i, k]) * theta_hat[k]
-        f_hat[i] = fh
-        f_rigid[i] = fr
-        tau[i] = -fh - K * r[i]
-        eps[i] = tau_F[i] - pred
+                fr += y * pp[k]
+            pred += (work[G0 + i * p + k] + xv[h0 + i * p + k]) * xv[th0 + k]
+        sig[F_HAT, i] = fh
+        sig[F_TRUE, i] = fr
+        sig[TAU, i] = -fh - K * sig[R, i]
+        work[e0 + i] = xv[tf0 + i] - pred
     for k in range(p):
-        s = 0.0
+        acc = 0.0
         for i in range(n):
-            s += Y[i, k] * r[i] * Gamma + Gamma_p * (G[i, k] + h[i, k]) * eps[i]
-        dxc[k] = s - Gamma * ell * theta_hat[k]
-    dh = dxc[p:p + n * p].reshape((n, p))
+            acc += (work[Y0 + i * p + k] * sig[R, i] * Gamma
+                    + Gamma_p * (work[G0 + i * p + k] + xv[h0 + i * p + k]) * work[e0 + i])
+        dxv[dxo + k] = acc - Gamma * ell * xv[th0 + k]
     for i in range(n):
         for k in range(p):
-            dh[i, k] = -pF * h[i, k] - pF * G[i, k] + R[i, k]
-        dxc[p + n * p + i] = -pF * tau_F[i] + tau[i]
+            c = i * p + k
+            dxv[dxo + p + c] = -pF * xv[h0 + c] - pF * work[G0 + c] + work[R0 + c]
+        dxv[dxo + p + n * p + i] = -pF * xv[tf0 + i] + sig[TAU, i]
     return True
 
 
-@njit(cache=True)
-def nn_prologue(plant_kind, pp, cp, q, qd, q_des, qd_des, qdd_des, e, e_dot, f_rigid, work):
-    """The neural laws' input X = work[SCRATCH:SCRATCH + 1 + 5n] and f_rigid = Y θ.
-
-    f_rigid comes from the adaptive blocks' regressor, for the estimation error f̂ − f.
-    Returns the offset of the first free entry of ``work``.
-    """
-    n = q.shape[0]
+@njit(cache=True, _nrt=False)
+def nn_prologue(plant_kind, pp, cp, sig, c2, s2, work, record):
+    """The neural laws' input X = work[0:1 + 5n], and (if ``record``) f_rigid = Y θ
+    into sig[F_TRUE] from the adaptive blocks' regressor, for the estimation error
+    f̂ − f.  Returns the offset of the first free entry of ``work``."""
+    n = sig.shape[1]
     nin = 1 + 5 * n
-    X = work[SCRATCH:SCRATCH + nin]
-    nn_input(q, qd, q_des, qd_des, qdd_des, X)
-    p = plants.n_params(plant_kind)
-    Yr = work[SCRATCH + nin:SCRATCH + nin + n * p].reshape((n, p))
-    regressor_control(plant_kind, q, qd, qd_des, qdd_des, e, e_dot, cp[0], Yr, work)
-    for i in range(n):
-        fr = 0.0
-        for k in range(p - n):
-            fr += Yr[i, k] * pp[k]
-        f_rigid[i] = fr
-    return SCRATCH + nin + n * p
+    nn_input(sig, work, 0)
+    if record:
+        regressor_control(plant_kind, sig, c2, s2, cp[0], work, nin)
+        f_rigid(plant_kind, pp, sig, work, nin)
+    return nin + n * plants.n_params(plant_kind)
 
 
-@njit(cache=True)
-def law_slnn(plant_kind, pp, cp, q, qd, q_des, qd_des, qdd_des, e, e_dot, r, xc, dxc, tau,
-             f_hat, f_rigid, work):
+@njit(cache=True, _nrt=False)
+def law_slnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     """τ = −Ŵᵀ φ − K r,  Ŵ̇ = Γ_w φ rᵀ − Γ_w ℓ Ŵ   (5.16), (5.17), SLNN block."""
-    n = q.shape[0]
+    n = sig.shape[1]
     nin = 1 + 5 * n
     L = int(cp[1])
-    off = nn_prologue(plant_kind, pp, cp, q, qd, q_des, qd_des, qdd_des, e, e_dot, f_rigid, work)
-    X = work[SCRATCH:SCRATCH + nin]
+    P0 = nn_prologue(plant_kind, pp, cp, sig, c2, s2, work, record)
     K = cp[2]
     Gamma_w = cp[3]
-    ell = leakage(int(cp[5]), cp[4], e)
+    ell = leakage(int(cp[5]), cp[4], sig)
     thesis = cp[6] == 0.0
-    phi = work[off:off + L + 1]
-    phi[0] = 1.0
+    # φ = work[P0:P0 + L + 1], X = work[0:nin]
+    work[P0] = 1.0
     if thesis:
         # every unit gets Σx (V ≡ 1); the block's loop i = 2:L leaves the last at 0
         s = 0.0
         for i in range(nin):
-            s += X[i]
+            s += work[i]
         sg = logistic(s)
         for i in range(1, L):
-            phi[i] = sg
-        phi[L] = 0.0
+            work[P0 + i] = sg
+        work[P0 + L] = 0.0
     else:
-        V = cp[7:7 + nin * L].reshape((nin, L))
+        # V (nin × L, row-major) at cp[7:]
         for l in range(L):
             a = 0.0
             for i in range(nin):
-                a += V[i, l] * X[i]
-            phi[1 + l] = logistic(a)
-    W = xc[0:(L + 1) * n].reshape((L + 1, n))
-    dW = dxc[0:(L + 1) * n].reshape((L + 1, n))
+                a += cp[7 + i * L + l] * work[i]
+            work[P0 + 1 + l] = logistic(a)
     for j in range(n):
         fh = 0.0
         for i in range(L + 1):
-            fh += W[i, j] * phi[i]
-        f_hat[j] = fh
-        tau[j] = -fh - K * r[j]
+            fh += xv[xo + i * n + j] * work[P0 + i]
+        sig[F_HAT, j] = fh
+        sig[TAU, j] = -fh - K * sig[R, j]
     for i in range(L + 1):
         for j in range(n):
-            dW[i, j] = Gamma_w * phi[i] * r[j] - Gamma_w * ell * W[i, j]
+            dxv[dxo + i * n + j] = Gamma_w * work[P0 + i] * sig[R, j] - Gamma_w * ell * xv[xo + i * n + j]
     return True
 
 
-@njit(cache=True)
-def law_mlnn(plant_kind, pp, cp, q, qd, q_des, qd_des, qdd_des, e, e_dot, r, xc, dxc, tau,
-             f_hat, f_rigid, work, warm):
+@njit(cache=True, _nrt=False)
+def law_mlnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, warm, record):
     """MLNN block: σ̂ = [1, σ(V̂ᵀX)], (5.37)–(5.38) (+ σ-mod (5.44)–(5.45) if on), and
     τ = −Ŵᵀσ̂ − K r − e − c_v (v̄ + ‖V̂‖)² r − c_w (w̄ + ‖Ŵ‖)² r.
 
-    Ŵ (L+1 × n) and V̂ (1+5n × L) are read and written in place in ``xc`` / ``dxc``
+    Ŵ (L+1 × n) and V̂ (1+5n × L) are read and written in place in ``xv`` / ``dxv``
     (row-major, Ŵ first) by flat index — no array views in the hot path.
     """
-    n = q.shape[0]
+    n = sig.shape[1]
     nin = 1 + 5 * n
     L = int(cp[1])
-    off = nn_prologue(plant_kind, pp, cp, q, qd, q_des, qd_des, qdd_des, e, e_dot, f_rigid, work)
-    X0 = SCRATCH
+    off = nn_prologue(plant_kind, pp, cp, sig, c2, s2, work, record)
     K = cp[2]
     Gamma_w = cp[3]
     Gamma_v = cp[4]
@@ -352,46 +360,55 @@ def law_mlnn(plant_kind, pp, cp, q, qd, q_des, qd_des, qdd_des, e, e_dot, r, xc,
     sigma_mod = cp[12] != 0.0
     norm_kind = int(cp[13])
     nW = (L + 1) * n
-    # work layout: A (L), σ̂ (L+1), σ̂' (L), Ŵr (L+1), then the norm's scratch
+    W0 = xo
+    V0 = xo + nW
+    # work layout: X (nin) at 0, A (L), σ̂ (L+1), σ̂' (L), Ŵr (L+1), then the norm's scratch
     A0 = off
     S0 = A0 + L
     D0 = S0 + L + 1
     R0 = D0 + L
-    scratch = work[R0 + L + 1:]
+    # A = V̂ᵀX, accumulated row by row of V̂ (contiguous inner loop)
     for l in range(L):
-        acc = 0.0
-        for i in range(nin):
-            acc += xc[nW + i * L + l] * work[X0 + i]
-        work[A0 + l] = acc
+        work[A0 + l] = 0.0
+    for i in range(nin):
+        xi = work[i]
+        for l in range(L):
+            work[A0 + l] += xv[V0 + i * L + l] * xi
     work[S0] = 1.0
     for l in range(L):
         sg = logistic(work[A0 + l])
         work[S0 + 1 + l] = sg
         work[D0 + l] = activation_derivative(sg, deriv)
-    nV = matrix_norm(norm_kind, xc, nW, nin, L, warm, 0, scratch)
-    nWn = matrix_norm(norm_kind, xc, 0, L + 1, n, warm, L, scratch)
+    scratch = work[R0 + L + 1:]
+    nV = matrix_norm(norm_kind, xv, V0, nin, L, warm, 0, scratch)
+    nWn = matrix_norm(norm_kind, xv, W0, L + 1, n, warm, L, scratch)
     robust = c_v * (v_bar + nV) ** 2 + c_w * (w_bar + nWn) ** 2
     for j in range(n):
         fh = 0.0
         for i in range(L + 1):
-            fh += xc[i * n + j] * work[S0 + i]
-        f_hat[j] = fh
-        tau[j] = -fh - K * r[j] - e[j] - robust * r[j]
+            fh += xv[W0 + i * n + j] * work[S0 + i]
+        sig[F_HAT, j] = fh
+        r = sig[R, j]
+        sig[TAU, j] = -fh - K * r - sig[E, j] - robust * r
     # Ŵ̇ = Γ_w (σ̂ − σ̂' V̂ᵀX) rᵀ  (5.37)
     for i in range(L + 1):
         g = work[S0] if i == 0 else work[S0 + i] - work[D0 + i - 1] * work[A0 + i - 1]
         acc = 0.0
         for j in range(n):
-            dxc[i * n + j] = Gamma_w * g * r[j]
-            acc += xc[i * n + j] * r[j]
+            r = sig[R, j]
+            dxv[dxo + i * n + j] = Gamma_w * g * r
+            acc += xv[W0 + i * n + j] * r
         work[R0 + i] = acc
     # V̂̇ = Γ_v X rᵀ Ŵᵀ σ̂'  (5.38): entry (i, l) = Γ_v X_i σ'_l (Ŵ r)_{l+1}
+    for l in range(L):
+        work[D0 + l] *= work[R0 + l + 1]
     for i in range(nin):
+        gx = Gamma_v * work[i]
         for l in range(L):
-            dxc[nW + i * L + l] = Gamma_v * work[X0 + i] * work[D0 + l] * work[R0 + l + 1]
+            dxv[dxo + nW + i * L + l] = gx * work[D0 + l]
     if sigma_mod:
         for i in range(nW):
-            dxc[i] -= Gamma_w * sigma_w * xc[i]
+            dxv[dxo + i] -= Gamma_w * sigma_w * xv[W0 + i]
         for i in range(nin * L):
-            dxc[nW + i] -= Gamma_v * sigma_v * xc[nW + i]
+            dxv[dxo + nW + i] -= Gamma_v * sigma_v * xv[V0 + i]
     return True

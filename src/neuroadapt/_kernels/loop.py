@@ -1,8 +1,14 @@
 """The closed loop: one right-hand side over the full state and its fixed-step RK4.
 
 State ``x = [q (n), q̇ (n), controller states]``.  Every evaluation of the right-hand
-side also writes the signals of that instant into ``aux`` (shape ``(N_AUX, n)``,
-rows below), so recording costs nothing: a recorded sample is the first RK4 stage.
+side also writes the signals of that instant into the signal array ``sig`` (shape
+``(N_SIG, n)``, rows in :mod:`.signals`), so recording costs nothing: a recorded sample
+is the first RK4 stage (its first ``N_AUX`` rows).
+
+The signals that depend on time only — the reference and the deadzone widths — are
+evaluated once per distinct stage time (t_k + h/2 serves stages 2 and 3, and t_{k+1}
+serves stage 4 and the next step's stage 1), by :func:`time_signals`, before the
+right-hand side runs.
 """
 
 from __future__ import annotations
@@ -11,9 +17,13 @@ import numpy as np
 from numba import njit, prange
 
 from . import actuators, controllers, plants, references, sampled, sensors
+from .signals import (D_MINUS, D_PLUS, E, E_DOT, F_HAT, F_TRUE, N_SIG, Q_DES, Q_M, QD_DES, QD_M,
+                      QDD_DES, R, TAU, TAU_IN, U)
 
-Q_DES, QD_DES, QDD_DES, E, R, TAU, U, TAU_IN, F_HAT, F_TRUE, D_PLUS, D_MINUS = range(12)
+#: The recorded rows of ``sig`` (Q_DES … D_MINUS).
 N_AUX = 12
+__all__ = ["D_MINUS", "D_PLUS", "E", "F_HAT", "F_TRUE", "N_AUX", "N_SIG", "QDD_DES", "QD_DES",
+           "Q_DES", "R", "TAU", "TAU_IN", "U"]
 
 # Accumulated metrics, rows of ``acc`` (shape (N_ACC, n)), over every step t_k = k dt,
 # k = 0 … N.  Integrals by the trapezoidal rule; "raw" are the plain sample sums.
@@ -27,10 +37,7 @@ DIVERGED = 1
 
 @njit(cache=True)
 def work_size(ckind, plant_kind, cp):
-    n = plants.n_joints(plant_kind)
-    L = int(cp[1]) if ckind == controllers.SLNN or ckind == controllers.MLNN else 0
-    # the MLNN's spectral norm needs 2 L² + L more (Gram matrix, LU, vector)
-    return controllers.SCRATCH + 4 * (1 + 5 * n) + 4 * 7 * n + 8 * (L + 2) + 2 * L * L + L
+    return controllers.work_size(ckind, plant_kind, cp)
 
 
 @njit(cache=True)
@@ -39,51 +46,70 @@ def warm_size(ckind, cp, n):
     return int(cp[1]) + n + 2 if ckind == controllers.MLNN else 4
 
 
-@njit(cache=True)
-def rhs(t, x, dx, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, commit):
+@njit(cache=True, _nrt=False)
+def time_signals(rp, ap, t, n, sig):
+    """The reference q_d, q̇_d, q̈_d and the deadzone widths d⁺, d⁻ at t into ``sig``."""
+    references.into(rp, t, n, sig, Q_DES)
+    actuators.widths_into(ap, t, n, sig, D_PLUS, D_MINUS)
+
+
+@njit(cache=True, _nrt=False)
+def copy_time_signals(src, dst):
+    for j in range(src.shape[1]):
+        dst[Q_DES, j] = src[Q_DES, j]
+        dst[QD_DES, j] = src[QD_DES, j]
+        dst[QDD_DES, j] = src[QDD_DES, j]
+        dst[D_PLUS, j] = src[D_PLUS, j]
+        dst[D_MINUS, j] = src[D_MINUS, j]
+
+
+@njit(cache=True, _nrt=False)
+def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, commit, record):
     """ẋ = f(t, x) of the closed loop; returns True if the law has an estimate f̂.
 
-    ``sp`` / ``hs``: sampled-data parameters and the hardware state (actuator chain,
-    sampled controller; :mod:`.sensors`, :mod:`.sampled`).  A sampled controller's
-    torque is the one held since its last sample (ẋ_c = 0 here).  ``commit``: this
-    is the step's first stage, which advances the actuator chain's discrete states.
+    ``sig`` must hold the time signals at t (:func:`time_signals`); the rest of the
+    signals of this instant are written into it.  ``sp`` / ``hs``: sampled-data
+    parameters and the hardware state (actuator chain, sampled controller;
+    :mod:`.sensors`, :mod:`.sampled`).  A sampled controller's torque is the one held
+    since its last sample (ẋ_c = 0 here).  ``commit``: this is the step's first stage,
+    which advances the actuator chain's discrete states.  ``record``: the signals are
+    kept, so the record-only ones (the true f) are computed too.
     """
     n = plants.n_joints(plant_kind)
-    q = x[0:n]
-    qd = x[n:2 * n]
-    references.evaluate(rp, t, n, aux[Q_DES], aux[QD_DES], aux[QDD_DES])
-    e = aux[E]
-    r = aux[R]
-    e_dot = work[0:n]
     for j in range(n):
-        e[j] = q[j] - aux[Q_DES, j]
-        e_dot[j] = qd[j] - aux[QD_DES, j]
+        sig[Q_M, j] = x[j]
+        sig[QD_M, j] = x[n + j]
+        sig[E, j] = x[j] - sig[Q_DES, j]
+        sig[E_DOT, j] = x[n + j] - sig[QD_DES, j]
+    c2, s2 = plants.trig(plant_kind, x[n - 1])
     if sampled.period_steps(sp) > 0:
-        has_est = sampled.held(cp, sp, hs, e, e_dot, r, dx[2 * n:], aux[TAU], aux[F_HAT], aux[F_TRUE])
+        has_est = sampled.held(cp, sp, hs, sig, dx, 2 * n)
     else:
-        has_est = controllers.law(
-            ckind, plant_kind, pp, cp, t, q, qd, aux[Q_DES], aux[QD_DES], aux[QDD_DES],
-            e, e_dot, r, x[2 * n:], dx[2 * n:], aux[TAU], aux[F_HAT], aux[F_TRUE],
-            work[n:], warm)
-    actuators.apply_step(ap, t, aux[TAU], aux[U], aux[TAU_IN], aux[D_PLUS], aux[D_MINUS], hs, commit)
-    plants.forward_dynamics(plant_kind, pp, q, qd, aux[TAU_IN], dx[n:2 * n])
+        has_est = controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, x, 2 * n, dx, 2 * n,
+                                  work, warm, record)
+    actuators.apply_rows(ap, sig, TAU, U, TAU_IN, D_PLUS, D_MINUS, hs, commit)
+    a1, a2 = plants.accel(plant_kind, pp, c2, s2, x[n], x[2 * n - 1], sig[TAU_IN, 0], sig[TAU_IN, n - 1])
+    dx[n] = a1
+    if n == 2:
+        dx[3] = a2
     for j in range(n):
-        dx[j] = qd[j]
+        dx[j] = x[n + j]
         if has_est:
             # the true f of M ṙ = f + τ − C r: rigid-body part plus the deadzone residual
-            aux[F_TRUE, j] += aux[TAU_IN, j] - aux[TAU, j]
+            sig[F_TRUE, j] += sig[TAU_IN, j] - sig[TAU, j]
         else:
-            aux[F_HAT, j] = 0.0
-            aux[F_TRUE, j] = 0.0
+            sig[F_HAT, j] = 0.0
+            sig[F_TRUE, j] = 0.0
     return has_est
 
 
-@njit(cache=True)
-def accumulate(acc, aux, aux_prev, k, n_steps, dt):
-    """Add sample k (time k dt) to the metric accumulators."""
+@njit(cache=True, _nrt=False)
+def accumulate(acc, aux, u_prev, k, n_steps, dt):
+    """Add sample k (time k dt; signals ``aux``, previous command ``u_prev``) to the
+    metric accumulators."""
     t = k * dt
     w = 0.5 * dt if (k == 0 or k == n_steps) else dt
-    for j in range(aux.shape[1]):
+    for j in range(u_prev.shape[0]):
         e = aux[E, j]
         ae = abs(e)
         tau = aux[TAU, j]
@@ -98,7 +124,7 @@ def accumulate(acc, aux, aux_prev, k, n_steps, dt):
             acc[MAX_TAU, j] = abs(tau)
         acc[INT_TAU2, j] += w * tau * tau
         if k > 0:
-            acc[TV_U, j] += abs(aux[U, j] - aux_prev[U, j])
+            acc[TV_U, j] += abs(aux[U, j] - u_prev[j])
         d = aux[F_HAT, j] - aux[F_TRUE, j]
         acc[SUM_EST2, j] += d * d
         acc[SUM_R2, j] += aux[R, j] * aux[R, j]
@@ -111,10 +137,12 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
               rec_x, rec_aux, acc, sp, hs):
     """Classical RK4 with step dt over t_k = k dt, k = 0 … n_steps.
 
-    Samples k = 0, stride, 2 stride, … go into ``rec_x`` / ``rec_aux``; every step
-    goes into ``acc``.  Stops at the first step whose state is non-finite or has an
-    entry beyond ``bound`` in magnitude.  Returns ``(status, k, x)`` with the step
-    reached and the state there (the offending one if diverged).
+    Samples k = 0, stride, 2 stride, … go into ``rec_x[i]`` and ``rec_aux[:, i]``
+    (shape ``(N_AUX, n_rec, n)``: the first ``N_AUX`` signal rows, each signal
+    contiguous); every step goes into ``acc``.  Stops at the first step whose
+    state is non-finite or has an entry beyond ``bound`` in magnitude.  Returns
+    ``(status, k, x)`` with the step reached and the state there (the offending one if
+    diverged).
 
     ``sp`` / ``hs`` (see :func:`rhs`): with a sampled controller (period m steps) the
     controller is sampled at every k with k mod m = 0, before the step's first stage;
@@ -128,36 +156,45 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
     k2 = np.empty(nx)
     k3 = np.empty(nx)
     k4 = np.empty(nx)
-    aux = np.zeros((N_AUX, n))
-    aux_s = np.zeros((N_AUX, n))
-    aux_prev = np.zeros((N_AUX, n))
+    sig = np.zeros((N_SIG, n))  # stage 1, at t_k: the recorded signals
+    sig_h = np.zeros((N_SIG, n))  # stages 2 and 3, at t_k + h/2
+    sig_e = np.zeros((N_SIG, n))  # stage 4, at t_{k+1}
+    u_prev = np.zeros(n)
     work = np.zeros(work_size(ckind, plant_kind, cp))
     warm = np.zeros(warm_size(ckind, cp, n))
     acc[:, :] = 0.0
     h2 = 0.5 * dt
     m = sampled.period_steps(sp)
+    time_signals(rp, ap, 0.0, n, sig)
     for k in range(n_steps + 1):
         t = k * dt
         if m > 0 and k % m == 0:
             sampled.sample(k // m, t, x, plant_kind, pp, rp, ckind, cp, sp, hs, work, warm)
-        rhs(t, x, k1, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, True)
-        accumulate(acc, aux, aux_prev, k, n_steps, dt)
-        aux_prev[:, :] = aux
+        rhs(t, x, k1, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, True, True)
+        accumulate(acc, sig, u_prev, k, n_steps, dt)
+        for j in range(n):
+            u_prev[j] = sig[U, j]
         if k % stride == 0:
             i = k // stride
             rec_x[i, :] = x
-            rec_aux[i, :, :] = aux
+            for r in range(N_AUX):
+                for j in range(n):
+                    rec_aux[r, i, j] = sig[r, j]
         if k == n_steps:
             break
+        t_next = (k + 1) * dt
+        time_signals(rp, ap, t + h2, n, sig_h)
+        time_signals(rp, ap, t_next, n, sig_e)
         for i in range(nx):
             xs[i] = x[i] + h2 * k1[i]
-        rhs(t + h2, xs, k2, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False)
+        rhs(t + h2, xs, k2, sig_h, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False, False)
         for i in range(nx):
             xs[i] = x[i] + h2 * k2[i]
-        rhs(t + h2, xs, k3, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False)
+        rhs(t + h2, xs, k3, sig_h, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False, False)
         for i in range(nx):
             xs[i] = x[i] + dt * k3[i]
-        rhs(t + dt, xs, k4, aux_s, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False)
+        rhs(t_next, xs, k4, sig_e, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False, False)
+        copy_time_signals(sig_e, sig)
         bad = False
         for i in range(nx):
             x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
@@ -170,16 +207,17 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
 
 @njit(cache=True)
 def rhs_only(t, x, plant_kind, pp, ap, rp, ckind, cp, warm):
-    """ẋ and the signals at (t, x): the same right-hand side, for scipy's solvers."""
+    """ẋ and the signals ``sig`` at (t, x): the same right-hand side, for scipy's solvers."""
     n = plants.n_joints(plant_kind)
     dx = np.empty(x.shape[0])
-    aux = np.zeros((N_AUX, n))
+    sig = np.zeros((N_SIG, n))
     work = np.zeros(work_size(ckind, plant_kind, cp))
     # continuous controller, stateless chain (solve_ivp has no fixed grid to step on)
     sp = np.zeros(sensors.NOISE)
     hs = np.zeros(actuators.chain_state_size(ap, n))
-    rhs(t, x, dx, aux, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False)
-    return dx, aux
+    time_signals(rp, ap, t, n, sig)
+    rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False, True)
+    return dx, sig
 
 
 @njit(cache=True, parallel=True)
@@ -203,7 +241,7 @@ def integrate_batch(plant_kind, PP, AP, RP, ckind, CP, X0, dt, n_steps, bound,
     n = ACC.shape[2]
     for b in prange(B):
         rec_x = np.empty((1, nx))
-        rec_aux = np.empty((1, N_AUX, n))
+        rec_aux = np.empty((N_AUX, 1, n))
         st, k, x = integrate(plant_kind, PP[b], AP[b], RP[b], ckind, CP[b], X0[b], dt[b],
                              n_steps[b], n_steps[b] + 1, bound[b], rec_x, rec_aux, ACC[b], SP[b], HS[b])
         status[b] = st

@@ -16,12 +16,12 @@ ONE_LINK = 0
 TWO_LINK = 1
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def n_joints(kind):
     return 1 if kind == ONE_LINK else 2
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def n_params(kind):
     return 3 if kind == ONE_LINK else 7
 
@@ -62,54 +62,77 @@ def friction(kind, pp, qd, out):
     out[1] = pp[4] * qd[1]
 
 
-@njit(cache=True)
-def forward_dynamics(kind, pp, q, qd, tau_in, qdd):
-    """q̈ = M⁻¹ (τ_in − C q̇ − F_v q̇), the PLANT block (2×2 solved in closed form)."""
+@njit(cache=True, _nrt=False)
+def trig(kind, q2):
+    """(cos q₂, sin q₂), the only trigonometry of the arm's dynamics; (1, 0) for one link."""
     if kind == ONE_LINK:
-        qdd[0] = (tau_in[0] - pp[1] * qd[0]) / pp[0]
-        return
-    c2 = np.cos(q[1])
-    s2 = np.sin(q[1])
+        return 1.0, 0.0
+    return np.cos(q2), np.sin(q2)
+
+
+@njit(cache=True, _nrt=False)
+def accel(kind, pp, c2, s2, qd1, qd2, tau1, tau2):
+    """(q̈₁, q̈₂) = M⁻¹ (τ_in − C q̇ − F_v q̇), the PLANT block (2×2 solved in closed
+    form), from c2 = cos q₂, s2 = sin q₂; for one link (q̈, 0) with J q̈ = τ − B q̇."""
+    if kind == ONE_LINK:
+        return (tau1 - pp[1] * qd1) / pp[0], 0.0
     m11 = pp[0] + 2.0 * pp[1] * c2
     m12 = pp[2] + pp[1] * c2
     m22 = pp[2]
     h = pp[1] * s2
-    b1 = tau_in[0] + h * qd[1] * qd[0] + h * (qd[0] + qd[1]) * qd[1] - pp[3] * qd[0]
-    b2 = tau_in[1] - h * qd[0] * qd[0] - pp[4] * qd[1]
+    b1 = tau1 + h * qd2 * qd1 + h * (qd1 + qd2) * qd2 - pp[3] * qd1
+    b2 = tau2 - h * qd1 * qd1 - pp[4] * qd2
     det = m11 * m22 - m12 * m12
-    qdd[0] = (m22 * b1 - m12 * b2) / det
-    qdd[1] = (m11 * b2 - m12 * b1) / det
+    return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
+
+
+@njit(cache=True)
+def forward_dynamics(kind, pp, q, qd, tau_in, qdd):
+    """q̈ = M⁻¹ (τ_in − C q̇ − F_v q̇) into ``qdd`` (see :func:`accel`)."""
+    n = n_joints(kind)
+    c2, s2 = trig(kind, q[n - 1])
+    a1, a2 = accel(kind, pp, c2, s2, qd[0], qd[n - 1], tau_in[0], tau_in[n - 1])
+    qdd[0] = a1
+    if n == 2:
+        qdd[1] = a2
+
+
+@njit(cache=True, _nrt=False)
+def regressor_into(kind, c2, s2, qd1, qd2, v1, v2, a1, a2, Y, yo):
+    """Y(q, q̇, v, a) with Y θ = M(q) a + C(q, q̇) v + F_v q̇ + dz, written row-major
+    (n × p) into Y[yo:yo + n p]; c2 = cos q₂, s2 = sin q₂ (the second joint's values
+    are ignored for one link).
+
+    With v = q̇, a = q̈ it is the plant regressor (2.11); with v = q̇_r = q̇_d − α e,
+    a = q̈_r = q̈_d − α ė it is (minus) the AdaptiveController block's regressor.
+    """
+    if kind == ONE_LINK:
+        Y[yo] = a1
+        Y[yo + 1] = qd1
+        Y[yo + 2] = 1.0
+        return
+    Y[yo] = a1
+    Y[yo + 1] = c2 * (2.0 * a1 + a2) - s2 * (qd2 * v1 + (qd1 + qd2) * v2)
+    Y[yo + 2] = a2
+    Y[yo + 3] = qd1
+    Y[yo + 4] = 0.0
+    Y[yo + 5] = 1.0
+    Y[yo + 6] = 0.0
+    Y[yo + 7] = 0.0
+    Y[yo + 8] = c2 * a1 + s2 * qd1 * v1
+    Y[yo + 9] = a1 + a2
+    Y[yo + 10] = 0.0
+    Y[yo + 11] = qd2
+    Y[yo + 12] = 0.0
+    Y[yo + 13] = 1.0
 
 
 @njit(cache=True)
 def slotine_li_regressor(kind, q, qd, v, a, Y):
-    """Y(q, q̇, v, a) with Y θ = M(q) a + C(q, q̇) v + F_v q̇ + dz.
-
-    With v = q̇, a = q̈ it is the plant regressor (2.11); with v = q̇_r = q̇_d − α e,
-    a = q̈_r = q̈_d − α ė it is (minus) the AdaptiveController block's regressor.
-    ``Y`` has shape (n, p): (1, 3) or (2, 7).
-    """
-    if kind == ONE_LINK:
-        Y[0, 0] = a[0]
-        Y[0, 1] = qd[0]
-        Y[0, 2] = 1.0
-        return
-    c2 = np.cos(q[1])
-    s2 = np.sin(q[1])
-    Y[0, 0] = a[0]
-    Y[0, 1] = c2 * (2.0 * a[0] + a[1]) - s2 * (qd[1] * v[0] + (qd[0] + qd[1]) * v[1])
-    Y[0, 2] = a[1]
-    Y[0, 3] = qd[0]
-    Y[0, 4] = 0.0
-    Y[0, 5] = 1.0
-    Y[0, 6] = 0.0
-    Y[1, 0] = 0.0
-    Y[1, 1] = c2 * a[0] + s2 * qd[0] * v[0]
-    Y[1, 2] = a[0] + a[1]
-    Y[1, 3] = 0.0
-    Y[1, 4] = qd[1]
-    Y[1, 5] = 0.0
-    Y[1, 6] = 1.0
+    """Y(q, q̇, v, a) into the (n, p) array ``Y`` (see :func:`regressor_into`)."""
+    n = n_joints(kind)
+    c2, s2 = trig(kind, q[n - 1])
+    regressor_into(kind, c2, s2, qd[0], qd[n - 1], v[0], v[n - 1], a[0], a[n - 1], Y.reshape(-1), 0)
 
 
 @njit(cache=True)

@@ -10,24 +10,34 @@ import numpy as np
 from numba import njit
 
 
+@njit(cache=True, _nrt=False)
+def joint(rp, t, j):
+    """(q_d, q̇_d, q̈_d) of joint ``j`` at time t."""
+    K = int(rp[0])
+    base = 1 + j * (1 + 3 * K)
+    p = rp[base]
+    v = 0.0
+    a = 0.0
+    for k in range(K):
+        amp = rp[base + 1 + 3 * k]
+        w = rp[base + 2 + 3 * k]
+        phase = rp[base + 3 + 3 * k]
+        s = np.sin(w * t + phase)
+        c = np.cos(w * t + phase)
+        p += amp * s
+        v += amp * w * c
+        a -= amp * w * w * s
+    return p, v, a
+
+
 @njit(cache=True)
 def evaluate(rp, t, n, q_des, qd_des, qdd_des):
-    K = int(rp[0])
-    stride = 1 + 3 * K
     for j in range(n):
-        base = 1 + j * stride
-        p = rp[base]
-        v = 0.0
-        a = 0.0
-        for k in range(K):
-            amp = rp[base + 1 + 3 * k]
-            w = rp[base + 2 + 3 * k]
-            phase = rp[base + 3 + 3 * k]
-            s = np.sin(w * t + phase)
-            c = np.cos(w * t + phase)
-            p += amp * s
-            v += amp * w * c
-            a -= amp * w * w * s
-        q_des[j] = p
-        qd_des[j] = v
-        qdd_des[j] = a
+        q_des[j], qd_des[j], qdd_des[j] = joint(rp, t, j)
+
+
+@njit(cache=True, _nrt=False)
+def into(rp, t, n, sig, row):
+    """The reference at t into rows ``row``, ``row + 1``, ``row + 2`` of ``sig``."""
+    for j in range(n):
+        sig[row, j], sig[row + 1, j], sig[row + 2, j] = joint(rp, t, j)

@@ -14,18 +14,49 @@ delay: τ_s acts from t_s on (a delay can be added with ``actuator.chain = ["del
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from . import controllers, plants, references
-from .sensors import (HS_AT, M, NXC, S_COUNT, S_HAS_EST, T_S, V_E, V_EDOT, V_FHAT, V_FHAT_S,
-                      V_FRIGID, V_FRIGID_S, V_QDDDES, V_QDDES, V_QDES, V_QDM, V_QM, V_R, V_TAU,
-                      V_TAU_S, N_VECTORS, S_VECTORS, DELAY, measure, vec)
+from .sensors import (HS_AT, M, NXC, S_COUNT, S_HAS_EST, T_S, V_E, V_EDOT, V_FHAT, V_FRIGID,
+                      V_QDDDES, V_QDDES, V_QDES, V_QDM, V_QM, V_R, V_TAU, N_VECTORS, S_VECTORS,
+                      DELAY, measure, vec)
+from .signals import E, E_DOT, F_HAT, F_TRUE, N_SIG, Q_DES, Q_M, QD_DES, QD_M, QDD_DES, R, TAU
+
+# signal rows ↔ the held vectors of ``hs`` (:mod:`.sensors`)
+_ROWS = ((Q_M, V_QM), (QD_M, V_QDM), (Q_DES, V_QDES), (QD_DES, V_QDDES), (QDD_DES, V_QDDDES),
+         (E, V_E), (E_DOT, V_EDOT), (R, V_R), (TAU, V_TAU), (F_HAT, V_FHAT), (F_TRUE, V_FRIGID))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def period_steps(sp):
     """T_s / dt, or 0 for a continuous controller."""
     return int(sp[M])
+
+
+@njit(cache=True, _nrt=False)
+def _slot(sp, i, n):
+    return int(sp[HS_AT]) + S_VECTORS + i * n
+
+
+@njit(cache=True)
+def load(sp, hs, sig):
+    """The held signals of the last sample from ``hs`` into ``sig``."""
+    n = sig.shape[1]
+    for row, i in _ROWS:
+        o = _slot(sp, i, n)
+        for j in range(n):
+            sig[row, j] = hs[o + j]
+
+
+@njit(cache=True)
+def store(sp, hs, sig):
+    """The signals of this sample from ``sig`` into ``hs`` (held until the next)."""
+    n = sig.shape[1]
+    for row, i in _ROWS:
+        o = _slot(sp, i, n)
+        for j in range(n):
+            hs[o + j] = sig[row, j]
 
 
 @njit(cache=True)
@@ -37,81 +68,72 @@ def sample(s, t, x, plant_kind, pp, rp, ckind, cp, sp, hs, work, warm):
     the RK4 step from x_c,s−1 to x_c,s (with the measurement and reference of sample
     s − 1, kept in ``hs``) is taken here, at t_s, before the law is evaluated on
     x_c,s.  ``x`` is the closed-loop state; its part ``x[2n:]`` is updated in place.
-    ``work`` is the loop's scratch (the law gets ``work[n:]``, as in the loop).
     """
     n = plants.n_joints(plant_kind)
     nxc = int(sp[NXC])
-    xc = x[2 * n:2 * n + nxc]
+    xo = 2 * n
     o = int(sp[HS_AT]) + S_VECTORS + N_VECTORS * n + (int(sp[DELAY]) + 1) * 2 * n
-    k1 = hs[o:o + nxc]
-    qm = vec(sp, hs, V_QM, n)
-    qdm = vec(sp, hs, V_QDM, n)
-    q_des = vec(sp, hs, V_QDES, n)
-    qd_des = vec(sp, hs, V_QDDES, n)
-    qdd_des = vec(sp, hs, V_QDDDES, n)
-    e = vec(sp, hs, V_E, n)
-    e_dot = vec(sp, hs, V_EDOT, n)
-    r = vec(sp, hs, V_R, n)
+    sig = np.zeros((N_SIG, n))
     if s > 0 and nxc > 0:
-        advance(t - sp[T_S], xc, k1, hs[o + nxc:o + 5 * nxc], plant_kind, pp, ckind, cp, sp, hs,
-                qm, qdm, q_des, qd_des, qdd_des, e, e_dot, r, work, warm)
-    measure(sp, hs, s, x[0:n], x[n:2 * n], qm, qdm)
-    references.evaluate(rp, t, n, q_des, qd_des, qdd_des)
+        load(sp, hs, sig)
+        advance(t - sp[T_S], x, xo, o, plant_kind, pp, ckind, cp, sp, hs, sig, work, warm)
+    measure(sp, hs, s, x[0:n], x[n:2 * n], vec(sp, hs, V_QM, n), vec(sp, hs, V_QDM, n))
+    qm = _slot(sp, V_QM, n)
+    qdm = _slot(sp, V_QDM, n)
+    references.into(rp, t, n, sig, Q_DES)
     for j in range(n):
-        e[j] = qm[j] - q_des[j]
-        e_dot[j] = qdm[j] - qd_des[j]
-    has_est = controllers.law(ckind, plant_kind, pp, cp, t, qm, qdm, q_des, qd_des, qdd_des,
-                              e, e_dot, r, xc, k1, vec(sp, hs, V_TAU, n), vec(sp, hs, V_FHAT, n),
-                              vec(sp, hs, V_FRIGID, n), work[n:], warm)
+        sig[Q_M, j] = hs[qm + j]
+        sig[QD_M, j] = hs[qdm + j]
+        sig[E, j] = sig[Q_M, j] - sig[Q_DES, j]
+        sig[E_DOT, j] = sig[QD_M, j] - sig[QD_DES, j]
+    c2, s2 = plants.trig(plant_kind, sig[Q_M, n - 1])
+    has_est = controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, x, xo, hs, o, work, warm, True)
+    store(sp, hs, sig)
     hs[int(sp[HS_AT]) + S_HAS_EST] = 1.0 if has_est else 0.0
     hs[int(sp[HS_AT]) + S_COUNT] = s + 1
 
 
 @njit(cache=True)
-def advance(t, xc, k1, scratch, plant_kind, pp, ckind, cp, sp, hs, qm, qdm, q_des, qd_des, qdd_des,
-            e, e_dot, r, work, warm):
+def advance(t, x, xo, k1, plant_kind, pp, ckind, cp, sp, hs, sig, work, warm):
     """x_c ← x_c + T_s/6 (k1 + 2 k2 + 2 k3 + k4): classical RK4 over one period on
-    ẋ_c = g(x_c; held measurement and reference), k1 = g(x_c) from the law's own call."""
-    n = qm.shape[0]
-    nxc = xc.shape[0]
+    ẋ_c = g(x_c; held measurement and reference in ``sig``), x_c = x[xo:xo + n_xc] and
+    k1 = hs[k1:k1 + n_xc] = g(x_c) from the law's own call at the last sample; k2, k3,
+    k4 and the stage state follow k1 in ``hs``."""
+    n = sig.shape[1]
+    nxc = int(sp[NXC])
     Ts = sp[T_S]
-    k2 = scratch[0:nxc]
-    k3 = scratch[nxc:2 * nxc]
-    k4 = scratch[2 * nxc:3 * nxc]
-    xs = scratch[3 * nxc:4 * nxc]
-    tau_s = vec(sp, hs, V_TAU_S, n)
-    f_hat_s = vec(sp, hs, V_FHAT_S, n)
-    f_rigid_s = vec(sp, hs, V_FRIGID_S, n)
+    k2 = k1 + nxc
+    k3 = k1 + 2 * nxc
+    k4 = k1 + 3 * nxc
+    xs = k1 + 4 * nxc
+    c2, s2 = plants.trig(plant_kind, sig[Q_M, n - 1])
     for i in range(nxc):
-        xs[i] = xc[i] + 0.5 * Ts * k1[i]
-    controllers.law(ckind, plant_kind, pp, cp, t, qm, qdm, q_des, qd_des, qdd_des,
-                    e, e_dot, r, xs, k2, tau_s, f_hat_s, f_rigid_s, work[n:], warm)
+        hs[xs + i] = x[xo + i] + 0.5 * Ts * hs[k1 + i]
+    controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, hs, xs, hs, k2, work, warm, False)
     for i in range(nxc):
-        xs[i] = xc[i] + 0.5 * Ts * k2[i]
-    controllers.law(ckind, plant_kind, pp, cp, t, qm, qdm, q_des, qd_des, qdd_des,
-                    e, e_dot, r, xs, k3, tau_s, f_hat_s, f_rigid_s, work[n:], warm)
+        hs[xs + i] = x[xo + i] + 0.5 * Ts * hs[k2 + i]
+    controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, hs, xs, hs, k3, work, warm, False)
     for i in range(nxc):
-        xs[i] = xc[i] + Ts * k3[i]
-    controllers.law(ckind, plant_kind, pp, cp, t, qm, qdm, q_des, qd_des, qdd_des,
-                    e, e_dot, r, xs, k4, tau_s, f_hat_s, f_rigid_s, work[n:], warm)
+        hs[xs + i] = x[xo + i] + Ts * hs[k3 + i]
+    controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, hs, xs, hs, k4, work, warm, False)
     for i in range(nxc):
-        xc[i] += Ts / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+        x[xo + i] += Ts / 6.0 * (hs[k1 + i] + 2.0 * hs[k2 + i] + 2.0 * hs[k3 + i] + hs[k4 + i])
 
 
-@njit(cache=True)
-def held(cp, sp, hs, e, e_dot, r, dxc, tau, f_hat, f_rigid):
-    """Between samples: the held τ_s (and f̂_s), ẋ_c = 0, and r = ė + α e of the true
-    error for the record.  Returns whether the law has an estimate."""
-    n = e.shape[0]
+@njit(cache=True, _nrt=False)
+def held(cp, sp, hs, sig, dx, dxo):
+    """Between samples: the held τ_s (and f̂_s, f_rigid,s), ẋ_c = 0, and r = ė + α e of
+    the true error for the record.  Returns whether the law has an estimate."""
+    n = sig.shape[1]
     alpha = cp[0]
-    t_h = vec(sp, hs, V_TAU, n)
-    fh = vec(sp, hs, V_FHAT, n)
-    fr = vec(sp, hs, V_FRIGID, n)
+    t_h = _slot(sp, V_TAU, n)
+    fh = _slot(sp, V_FHAT, n)
+    fr = _slot(sp, V_FRIGID, n)
     for j in range(n):
-        r[j] = e_dot[j] + alpha * e[j]
-        tau[j] = t_h[j]
-        f_hat[j] = fh[j]
-        f_rigid[j] = fr[j]
-    for i in range(dxc.shape[0]):
-        dxc[i] = 0.0
+        sig[R, j] = sig[E_DOT, j] + alpha * sig[E, j]
+        sig[TAU, j] = hs[t_h + j]
+        sig[F_HAT, j] = hs[fh + j]
+        sig[F_TRUE, j] = hs[fr + j]
+    for i in range(int(sp[NXC])):
+        dx[dxo + i] = 0.0
     return hs[int(sp[HS_AT]) + S_HAS_EST] != 0.0

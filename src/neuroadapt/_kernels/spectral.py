@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .symeig import top_eigenpair
+
 NORM_SPECTRAL = 0
 NORM_FROBENIUS = 1
 
@@ -181,11 +183,8 @@ def spectral_norm_flat(a, ao, m, k, v, vo, s):
             if np.sqrt(res) <= RQI_TOL * rho:
                 break
     if rho < 0.0 or not _dominates(s, k, rho * (1.0 + CERT_MARGIN * k) + 1e-300, f0):
-        G = s[0:k * k].copy().reshape((k, k))
-        lam, vec = np.linalg.eigh(G)
-        rho = lam[-1]
-        for c in range(k):
-            v[vo + c] = vec[c, k - 1]
+        # the Gram matrix is intact (the LU and the certificate work at f0)
+        rho = top_eigenpair(s, 0, k, f0, v, vo)
     return np.sqrt(max(rho, 0.0))
 
 
@@ -205,7 +204,7 @@ def spectral_norm(A, v, s):
     certified to be the *largest* eigenvalue: always ρ ≤ λ_max (Rayleigh), and a
     Cholesky factorisation of μI − G with μ = ρ (1 + 64 k ε) proves λ_max < μ.  If
     the certificate fails (cold start ``v = 0``, or the iteration locked onto another
-    eigenvalue), the symmetric eigensolver (LAPACK) gives λ_max and resets ``v``.
+    eigenvalue), cyclic Jacobi (:mod:`.symeig`) gives λ_max and resets ``v``.
     The relative error of σ₁ is therefore at most 32 k ε ≈ 7e-14 and in practice a
     few ε.  Deterministic: the same A and v give the same result.
 
