@@ -1,10 +1,12 @@
 """The kernel's spectral norm (SPEC row 7) against ``numpy.linalg.norm(·, 2)`` (LAPACK SVD).
 
-The method (certified Rayleigh-quotient iteration, warm-started) promises a relative
-error ≤ 32 k ε for any start vector; these tests hold it to 64 k ε on random,
-structured and adversarial matrices, cold and warm, and along slowly varying
-sequences like the ones a run produces — including a crossing of the two largest
-singular values, the hardest case for a warm start.
+The method (one warm-started Rayleigh-quotient step, certified by the inertia of its
+LDLᵀ factor and Temple's inequality, with positive-definite and Jacobi fallbacks)
+promises a relative error ≤ 32 k ε for any start vector; these tests hold it to
+64 k ε on random, structured and adversarial matrices of all small shapes, cold and
+warm, and along slowly varying sequences like the ones a run produces — including a
+crossing and a near-crossing of the two largest singular values, the hardest cases
+for a warm start (it then points at the wrong singular vector).
 """
 
 from __future__ import annotations
@@ -96,6 +98,58 @@ def test_adversarial(case):
         assert np.isfinite(got)
 
 
+@pytest.mark.parametrize("m", range(1, 13))
+@pytest.mark.parametrize("k", range(1, 13))
+def test_all_small_shapes(m, k):
+    """Every shape up to 12 × 12, cold and from random, top, second and last vectors."""
+    rng = np.random.default_rng(1000 + 13 * m + k)
+    for _ in range(3):
+        A = rng.normal(size=(m, k))
+        exact = np.linalg.norm(A, 2)
+        _, _, Vt = np.linalg.svd(A)
+        for v in (None, rng.normal(size=k), Vt[0], Vt[-1], Vt[min(1, len(Vt) - 1)]):
+            got, _ = _norm(A, v)
+            assert abs(got - exact) <= _tol(A) * exact
+
+
+@pytest.mark.parametrize("k", [3, 5, 8, 10, 12])
+@pytest.mark.parametrize("case", ["zero_column", "rank2", "orthogonal", "tiny", "huge", "subnormal_free"])
+def test_structured(k, case):
+    """Rank-deficient, repeated (scaled orthogonal: all σ equal) and extreme scales."""
+    rng = np.random.default_rng(k)
+    A = rng.normal(size=(11, k))
+    if case == "zero_column":
+        A[:, 0] = 0.0
+        A[:, -1] = 0.0
+    elif case == "rank2":
+        A = np.outer(rng.normal(size=11), rng.normal(size=k)) + np.outer(rng.normal(size=11), rng.normal(size=k))
+    elif case == "orthogonal":
+        Q, _ = np.linalg.qr(rng.normal(size=(max(11, k), k)))
+        A = 3.0 * Q[:11]
+    elif case == "tiny":
+        A = 1e-150 * A
+    elif case == "huge":
+        A = 1e150 * A
+    exact = np.linalg.norm(A, 2)
+    for v in (None, rng.normal(size=k), 1e-200 * rng.normal(size=k), 1e200 * rng.normal(size=k)):
+        got, v_out = _norm(A, v)
+        assert np.isfinite(got)
+        assert abs(got - exact) <= _tol(A) * exact
+        assert abs(np.linalg.norm(v_out) - 1.0) < 1e-12
+
+
+def test_warm_vector_any_scale():
+    """The warm vector need not be normalised; it comes back as the unit top vector."""
+    rng = np.random.default_rng(21)
+    A = rng.normal(size=(11, 10))
+    exact = np.linalg.norm(A, 2)
+    _, _, Vt = np.linalg.svd(A)
+    for scale in (1e-150, 1e-8, 1.0, 1e8, 1e150):
+        got, v_out = _norm(A, scale * (Vt[0] + 1e-3 * rng.normal(size=10)))
+        assert abs(got - exact) <= _tol(A) * exact
+        assert abs(abs(v_out @ Vt[0]) - 1.0) < 1e-12
+
+
 def test_sequence_with_crossing_top_singular_values():
     """A(t) = U diag(s(t)) Vᵀ with s₁ and s₂ crossing at t = 0.5: warm start carried along."""
     rng = np.random.default_rng(11)
@@ -113,6 +167,46 @@ def test_sequence_with_crossing_top_singular_values():
         exact = np.linalg.norm(A, 2)
         worst = max(worst, abs(got - exact) / exact)
     assert worst <= 64 * 10 * EPS
+
+
+@pytest.mark.parametrize("gap", [1e-3, 1e-7, 1e-10])
+def test_sequence_with_near_crossing(gap):
+    """s₁ and s₂ approach within ``gap`` and separate again (no crossing), while the
+    singular vectors rotate: the warm start is carried through the near-degeneracy."""
+    rng = np.random.default_rng(12)
+    U, _ = np.linalg.qr(rng.normal(size=(11, 11)))
+    V, _ = np.linalg.qr(rng.normal(size=(10, 10)))
+    B = rng.normal(size=(10, 10))
+    B = 0.5 * (B - B.T)
+    v = np.zeros(10)
+    s = np.zeros(210)
+    worst = 0.0
+    for t in np.linspace(0.0, 1.0, 801):
+        sv = np.array([1.0 + 0.2 * abs(t - 0.5), 1.0 - gap - 0.2 * abs(t - 0.5),
+                       0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.05])
+        # rotate the right singular vectors slowly: exp(t B) by a few Taylor terms
+        R = np.eye(10) + t * B + (t * B) @ (t * B) / 2
+        R, _ = np.linalg.qr(R)
+        S = np.zeros((11, 10))
+        S[:10, :10] = np.diag(sv)
+        A = np.ascontiguousarray(U @ S @ (V @ R).T)
+        got = spectral_norm(A, v, s)
+        exact = np.linalg.norm(A, 2)
+        worst = max(worst, abs(got - exact) / exact)
+    assert worst <= 64 * 10 * EPS
+
+
+def test_warm_vector_on_the_wrong_singular_vector():
+    """A warm start exactly on the second (or any other) right singular vector — where a
+    Rayleigh-quotient step stays — must still give σ₁ (the certificate rejects it)."""
+    for gap in (0.3, 1e-2, 1e-6):
+        sv = [1.0, 1.0 - gap, 0.5, 0.3, 0.1]
+        A = _with_singular_values(11, 10, sv, seed=8)
+        _, _, Vt = np.linalg.svd(A)
+        for j in range(1, 10):
+            got, v_out = _norm(A, Vt[j])
+            assert abs(got - 1.0) <= _tol(A)
+            assert abs(abs(v_out @ Vt[0]) - 1.0) < 1e-8
 
 
 def test_deterministic():

@@ -44,15 +44,16 @@ sin, cos, exp counted separately as "transcendentals" and also as one flop each)
   σ' (L exp, 5 L = 50), f̂ = Ŵᵀσ̂ (2·11·2 = 44), τ with the robust terms (≈ 20),
   Ŵ̇ and Ŵr (2·11 + 2·22 + 44 = 110), V̂̇ (3·11·10 = 330): ``≈ 775`` + L exp;
   ‖Ŵ‖ (11 × 2, closed form 2×2 Gram): 76.
-  Thesis variant: ‖V̂‖₂ by one certified Rayleigh-quotient step
-  (:func:`neuroadapt._kernels.spectral.spectral_norm`): Gram VᵀV 2·55·11 = 1 210,
-  two Rayleigh quotients 2·2k² = 400, LU of G − ρI ≈ 2k³/3 + k²/2 ≈ 715, Cholesky
-  certificate ≈ k³/3 + k²/2 ≈ 385: ``≈ 2 700``.  Corrected variant: Frobenius
-  norms 2·110 + 2·22 = 264 (replacing the 76 and the 2 700) and σ-modification
+  Thesis variant: ‖V̂‖₂ by one Rayleigh-quotient step certified by its own LDLᵀ
+  factor (:func:`neuroadapt._kernels.spectral.spectral_norm`): Gram VᵀV in 2-row
+  tiles 2·60·11 = 1 320, two Rayleigh quotients 2·(2k² + 2k) = 440, LDLᵀ of
+  μI − G with its error bound ≈ 565, the two triangular solves 190, vector
+  updates ≈ 85: ``≈ 2 600``.  Corrected variant: Frobenius
+  norms 2·110 + 2·22 = 264 (replacing the 76 and the 2 600) and σ-modification
   2·(22 + 110) = 264.
 
 Per step: adaptive 13·11 + 30 + 4·(120 + 80) ≈ 970 flops; MLNN thesis
-13·136 + 30 + 4·(120 + 775 + 76 + 2 700) ≈ 16 500; MLNN corrected
+13·136 + 30 + 4·(120 + 775 + 76 + 2 600) ≈ 16 100; MLNN corrected
 13·136 + 30 + 4·(120 + 775 + 264 + 264) ≈ 7 500.  These are the counts
 :func:`flops_per_step` returns; GFLOP/s = flops/step × steps / seconds.
 

@@ -54,7 +54,7 @@ def flops_per_step(case: str) -> dict[str, int]:
     if case == "adaptive":
         nx, law, tr = 11, 80, 0
     elif case == "mlnn-thesis":
-        nx, law, tr = 136, 775 + 76 + 2700, 10
+        nx, law, tr = 136, 775 + 76 + 2600, 10
     elif case == "mlnn-corrected":
         nx, law, tr = 136, 775 + 264 + 264, 10
     else:
