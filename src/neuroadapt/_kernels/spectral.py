@@ -51,8 +51,7 @@ def _gram(a, ao, m, k, s):
 
     The upper triangle in tiles of two rows of G against 8, 4, 2 or 1 columns: up to
     16 independent sums over the m rows of A in one loop, sharing their loads (the
-    loop-carried latency, not the flops, is what costs at k = 10)
-    then mirrored.
+    loop-carried latency, not the flops, is what costs at k = 10); then mirrored.
     """
     kk = _u(k)
     base = _u(ao)
@@ -214,8 +213,8 @@ def _gram(a, ao, m, k, s):
 @njit(cache=True, fastmath=_FM)
 def _ldl(s, k, mu, f0, t0):
     """LDLᵀ of M = μI − G without pivoting (G = s[0:k²]), row-oriented (Crout): row i
-    of s[f0:f0 + k²] gets l_ie (e < i) and d_i on the diagonal
-    s[t0:t0 + k] is work.
+    of s[f0:f0 + k²] gets l_ie (e < i), d_i on the diagonal and 1/d_i right of it
+    (i < k − 1); s[t0:t0 + k] is work.
 
     Returns (number of negative pivots, S = Σ_j |d_j| ‖l_j‖²): the computed factors
     are exact for M + E with ‖E‖₂ ≤ γ_k ‖|L||D||L|ᵀ‖₂ ≤ γ_k S, so the count is the
@@ -245,6 +244,8 @@ def _ldl(s, k, mu, f0, t0):
         ad = abs(dj)
         S += ad
         inv = 1.0 / dj
+        if j + 1 < k:
+            s[rj + jj + _1] = inv
         # l_ij = (−g_ij − Σ_e l_ie t_e) / d_j, two rows at a time
         i = j + 1
         while i + 1 < k:
@@ -276,20 +277,24 @@ def _ldl(s, k, mu, f0, t0):
 
 
 @njit(cache=True, fastmath=_FM)
-def _ldl_solve(s, k, f0, w0):
-    """s[w0:w0 + k] ← M⁻¹ s[w0:w0 + k] with the factor of :func:`_ldl`."""
+def _ldl_solve(s, k, f0, w0, v, vo):
+    """s[w0:w0 + k] = M⁻¹ v[vo:vo + k] with the factor of :func:`_ldl`."""
     kk = _u(k)
     F = _u(f0)
     W = _u(w0)
+    V0 = _u(vo)
+    s[W] = v[V0]
     for i in range(1, k):
         ri = F + _u(i) * kk
-        acc = s[W + _u(i)]
+        acc = v[V0 + _u(i)]
         for e in range(i):
             acc -= s[ri + _u(e)] * s[W + _u(e)]
         s[W + _u(i)] = acc
-    for i in range(k):
+    for i in range(k - 1):
         ii = _u(i)
-        s[W + ii] /= s[F + ii * kk + ii]
+        s[W + ii] *= s[F + ii * kk + ii + _1]
+    last = _u(k - 1)
+    s[W + last] /= s[F + last * kk + last]
     for i in range(k - 1, 0, -1):
         ri = F + _u(i) * kk
         x = s[W + _u(i)]
@@ -388,10 +393,8 @@ def spectral_norm_flat(a, ao, m, k, v, vo, s):
         mu0 = rho0 * (1.0 + 0.5 * PD_TOL * k)
         neg, S = _ldl(s, k, mu0, f0, w0)
         if neg >= 0:
-            # one Rayleigh-quotient step: w = (ρ₀I − G)⁻¹ v
-            for c in range(k):
-                s[W + _u(c)] = v[V0 + _u(c)]
-            _ldl_solve(s, k, f0, w0)
+            # one Rayleigh-quotient step: w = (μ₀I − G)⁻¹ v
+            _ldl_solve(s, k, f0, w0, v, vo)
             nw = 0.0
             for c in range(k):
                 x = s[W + _u(c)]
@@ -452,7 +455,7 @@ def spectral_norm(A, v, s):
        Otherwise (v moved a lot, a near-converged v between the two tests, or v on
        another eigenvector) a second LDLᵀ of μI − G, μ = ρ₁ (1 + 16 k ε), all pivots
        positive proves λ_max ≤ μ + γ_{k+1} S (accepted within 64 k ε); and if that
-       fails too, or on a cold start (``v = 0``), the symmetric eigensolver (LAPACK)
+       fails too, or on a cold start (``v = 0``), cyclic Jacobi (:mod:`.symeig`)
        gives λ_max and resets ``v``.
 
     Since every ρ is a Rayleigh quotient (≤ λ_max) and the certificate bounds
