@@ -245,9 +245,23 @@ def apply_rows(ap, sig, tau_row, u_row, tau_in_row, dp_row, dm_row, hs, commit):
 
 @njit(cache=True, _nrt=False)
 def widths_into(ap, t, n, sig, dp_row, dm_row):
-    """The deadzone widths at t into rows ``dp_row``, ``dm_row`` of ``sig``."""
+    """The deadzone widths at t into rows ``dp_row``, ``dm_row`` of ``sig``.
+
+    The constant and sinusoidal profiles are the same for every joint where the
+    deadzone is on, so they are evaluated once."""
+    kind = int(ap[0])
+    dp = 0.0
+    dm = 0.0
+    have = False
     for j in range(n):
-        sig[dp_row, j], sig[dm_row, j] = widths(ap, t, j, n)
+        if kind == DZ_RANDOM or ap[4 + j] == 0.0:
+            sig[dp_row, j], sig[dm_row, j] = widths(ap, t, j, n)
+            continue
+        if not have:
+            dp, dm = widths(ap, t, j, n)
+            have = True
+        sig[dp_row, j] = dp
+        sig[dm_row, j] = dm
 
 
 @njit(cache=True)

@@ -86,6 +86,27 @@ def leakage(kind, sigma, sig):
 
 
 @njit(cache=True, _nrt=False)
+def sum_squares(a, o, m):
+    """Σ a[o:o + m]² with four partial sums (a single running sum would be one chain
+    of m dependent additions, latency-bound)."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    i = 0
+    while i + 4 <= m:
+        s0 += a[o + i] * a[o + i]
+        s1 += a[o + i + 1] * a[o + i + 1]
+        s2 += a[o + i + 2] * a[o + i + 2]
+        s3 += a[o + i + 3] * a[o + i + 3]
+        i += 4
+    while i < m:
+        s0 += a[o + i] * a[o + i]
+        i += 1
+    return (s0 + s1) + (s2 + s3)
+
+
+@njit(cache=True, _nrt=False)
 def logistic(a):
     return 1.0 / (1.0 + np.exp(-a))
 
@@ -341,7 +362,7 @@ def law_mlnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, warm, reco
     τ = −Ŵᵀσ̂ − K r − e − c_v (v̄ + ‖V̂‖)² r − c_w (w̄ + ‖Ŵ‖)² r.
 
     Ŵ (L+1 × n) and V̂ (1+5n × L) are read and written in place in ``xv`` / ``dxv``
-    (row-major, Ŵ first) by flat index — no array views in the hot path.
+    (row-major, Ŵ first).
     """
     n = sig.shape[1]
     nin = 1 + 5 * n
@@ -360,55 +381,69 @@ def law_mlnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, warm, reco
     sigma_mod = cp[12] != 0.0
     norm_kind = int(cp[13])
     nW = (L + 1) * n
-    W0 = xo
-    V0 = xo + nW
-    # work layout: X (nin) at 0, A (L), σ̂ (L+1), σ̂' (L), Ŵr (L+1), then the norm's scratch
-    A0 = off
-    S0 = A0 + L
-    D0 = S0 + L + 1
-    R0 = D0 + L
+    # Ŵ, V̂ and their derivatives, row-major; work: X (nin) at 0, A (L), σ̂ (L+1),
+    # σ̂' (L), Ŵr (L+1), then the norm's scratch.  Views (free without reference
+    # counting) indexed from 0 let LLVM drop the negative-index checks of offsets.
+    W = xv[xo:xo + nW]
+    V = xv[xo + nW:xo + nW + nin * L]
+    dW = dxv[dxo:dxo + nW]
+    dV = dxv[dxo + nW:dxo + nW + nin * L]
+    X = work[0:nin]
+    A = work[off:off + L]
+    S = work[off + L:off + 2 * L + 1]
+    D = work[off + 2 * L + 1:off + 3 * L + 1]
+    Wr = work[off + 3 * L + 1:off + 4 * L + 2]
     # A = V̂ᵀX, accumulated row by row of V̂ (contiguous inner loop)
     for l in range(L):
-        work[A0 + l] = 0.0
+        A[l] = 0.0
     for i in range(nin):
-        xi = work[i]
+        xi = X[i]
+        b = i * L
         for l in range(L):
-            work[A0 + l] += xv[V0 + i * L + l] * xi
-    work[S0] = 1.0
+            A[l] += V[b + l] * xi
+    S[0] = 1.0
     for l in range(L):
-        sg = logistic(work[A0 + l])
-        work[S0 + 1 + l] = sg
-        work[D0 + l] = activation_derivative(sg, deriv)
-    scratch = work[R0 + L + 1:]
-    nV = matrix_norm(norm_kind, xv, V0, nin, L, warm, 0, scratch)
-    nWn = matrix_norm(norm_kind, xv, W0, L + 1, n, warm, L, scratch)
+        sg = logistic(A[l])
+        S[1 + l] = sg
+        D[l] = activation_derivative(sg, deriv)
+    if norm_kind == NORM_FROBENIUS:
+        nV = np.sqrt(sum_squares(V, 0, nin * L))
+        nWn = np.sqrt(sum_squares(W, 0, nW))
+    else:
+        scratch = work[off + 4 * L + 2:]
+        nV = matrix_norm(norm_kind, xv, xo + nW, nin, L, warm, 0, scratch)
+        nWn = matrix_norm(norm_kind, xv, xo, L + 1, n, warm, L, scratch)
     robust = c_v * (v_bar + nV) ** 2 + c_w * (w_bar + nWn) ** 2
     for j in range(n):
         fh = 0.0
         for i in range(L + 1):
-            fh += xv[W0 + i * n + j] * work[S0 + i]
+            fh += W[i * n + j] * S[i]
         sig[F_HAT, j] = fh
         r = sig[R, j]
         sig[TAU, j] = -fh - K * r - sig[E, j] - robust * r
     # Ŵ̇ = Γ_w (σ̂ − σ̂' V̂ᵀX) rᵀ  (5.37)
     for i in range(L + 1):
-        g = work[S0] if i == 0 else work[S0 + i] - work[D0 + i - 1] * work[A0 + i - 1]
+        g = S[0] if i == 0 else S[i] - D[i - 1] * A[i - 1]
         acc = 0.0
+        b = i * n
         for j in range(n):
             r = sig[R, j]
-            dxv[dxo + i * n + j] = Gamma_w * g * r
-            acc += xv[W0 + i * n + j] * r
-        work[R0 + i] = acc
+            dW[b + j] = Gamma_w * g * r
+            acc += W[b + j] * r
+        Wr[i] = acc
     # V̂̇ = Γ_v X rᵀ Ŵᵀ σ̂'  (5.38): entry (i, l) = Γ_v X_i σ'_l (Ŵ r)_{l+1}
     for l in range(L):
-        work[D0 + l] *= work[R0 + l + 1]
+        D[l] *= Wr[l + 1]
     for i in range(nin):
-        gx = Gamma_v * work[i]
+        gx = Gamma_v * X[i]
+        b = i * L
         for l in range(L):
-            dxv[dxo + nW + i * L + l] = gx * work[D0 + l]
+            dV[b + l] = gx * D[l]
     if sigma_mod:
+        gw = Gamma_w * sigma_w
         for i in range(nW):
-            dxv[dxo + i] -= Gamma_w * sigma_w * xv[W0 + i]
+            dW[i] -= gw * W[i]
+        gv = Gamma_v * sigma_v
         for i in range(nin * L):
-            dxv[dxo + nW + i] -= Gamma_v * sigma_v * xv[V0 + i]
+            dV[i] -= gv * V[i]
     return True

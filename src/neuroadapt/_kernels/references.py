@@ -38,6 +38,18 @@ def evaluate(rp, t, n, q_des, qd_des, qdd_des):
 
 @njit(cache=True, _nrt=False)
 def into(rp, t, n, sig, row):
-    """The reference at t into rows ``row``, ``row + 1``, ``row + 2`` of ``sig``."""
+    """The reference at t into rows ``row``, ``row + 1``, ``row + 2`` of ``sig``.
+
+    A joint whose parameters equal the first joint's (the thesis path (5.50)) copies
+    its values instead of evaluating the same sines again."""
+    stride = 1 + 3 * int(rp[0])
     for j in range(n):
-        sig[row, j], sig[row + 1, j], sig[row + 2, j] = joint(rp, t, j)
+        same = j > 0
+        for i in range(stride):
+            if same and rp[1 + j * stride + i] != rp[1 + i]:
+                same = False
+        if same:
+            for d in range(3):
+                sig[row + d, j] = sig[row + d, 0]
+        else:
+            sig[row, j], sig[row + 1, j], sig[row + 2, j] = joint(rp, t, j)

@@ -24,15 +24,21 @@ def top_eigenpair(s, ao, k, vo, v, out_o):
     for i in range(k):
         for j in range(k):
             s[vo + i * k + j] = 1.0 if i == j else 0.0
+    # the stopping test on entries scaled by the largest |a_ij| (no overflow or
+    # underflow of the squares at any scale): off-diagonal mass ≤ ε² ‖A‖_F²
+    amax = 0.0
+    for i in range(k * k):
+        amax = max(amax, abs(s[ao + i]))
+    inv = 1.0 / amax if amax > 0.0 else 1.0
     norm2 = 0.0
     for i in range(k * k):
-        norm2 += s[ao + i] * s[ao + i]
+        norm2 += (s[ao + i] * inv) ** 2
     tiny = (2.2e-16 * 2.2e-16) * norm2
     for _ in range(MAX_SWEEPS):
         off = 0.0
         for p in range(k):
             for q in range(p + 1, k):
-                off += s[ao + p * k + q] * s[ao + p * k + q]
+                off += (s[ao + p * k + q] * inv) ** 2
         if not off > tiny:
             break
         for p in range(k - 1):
