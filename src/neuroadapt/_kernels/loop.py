@@ -17,13 +17,12 @@ import numpy as np
 from numba import njit, prange
 
 from . import actuators, controllers, plants, references, sampled, sensors
-from .signals import (D_MINUS, D_PLUS, E, E_DOT, F_HAT, F_TRUE, N_SIG, Q_DES, Q_M, QD_DES, QD_M,
-                      QDD_DES, R, TAU, TAU_IN, U)
+# the signal rows, also for the recorded signals of neuroadapt.simulate
+from .signals import (D_MINUS, D_PLUS, E, E_DOT, F_HAT, F_TRUE, N_SIG, Q_DES, Q_M,  # noqa: F401
+                      QD_DES, QD_M, QDD_DES, R, TAU, TAU_IN, U)
 
 #: The recorded rows of ``sig`` (Q_DES … D_MINUS).
 N_AUX = 12
-__all__ = ["D_MINUS", "D_PLUS", "E", "F_HAT", "F_TRUE", "N_AUX", "N_SIG", "QDD_DES", "QD_DES",
-           "Q_DES", "R", "TAU", "TAU_IN", "U"]
 
 # Accumulated metrics, rows of ``acc`` (shape (N_ACC, n)), over every step t_k = k dt,
 # k = 0 … N.  Integrals by the trapezoidal rule; "raw" are the plain sample sums.
@@ -95,8 +94,9 @@ def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, co
     for j in range(n):
         dx[j] = x[n + j]
         if has_est:
-            # the true f of M ṙ = f + τ − C r: rigid-body part plus the deadzone residual
-            sig[F_TRUE, j] += sig[TAU_IN, j] - sig[TAU, j]
+            if record:
+                # the true f of M ṙ = f + τ − C r: rigid-body part plus the deadzone residual
+                sig[F_TRUE, j] += sig[TAU_IN, j] - sig[TAU, j]
         else:
             sig[F_HAT, j] = 0.0
             sig[F_TRUE, j] = 0.0

@@ -33,17 +33,23 @@ sin, cos, exp counted separately as "transcendentals" and also as one flop each)
 
 * RK4 combination: three stage inputs x + h k (2 n_x each) and the update
   x + dt/6 (k₁ + 2k₂ + 2k₃ + k₄) (7 n_x): ``13 n_x``; accumulators ≈ 30.
-* per right-hand-side evaluation (×4 per step), shared part ``≈ 120`` flops + 12
-  transcendentals: reference (5.50) (2 joints: sin, cos, 8 flops), e and ė (4),
-  r (4), inverse deadzone and deadzone with sinusoidal widths (2 sin per joint,
-  ≈ 20), PLANT forward dynamics (2 × 2 closed-form solve, ≈ 30, sin, cos), the
-  regressor Y(q, q̇, q̇_r, q̈_r) (≈ 30, sin, cos) and f_rigid = Y θ (20).
-* adaptive law: f̂ = Y θ̂ (28), τ (4), leakage σ‖e‖ (4 + √), θ̂̇ = Γ Yᵀ r − Γ ℓ θ̂
-  (7 × 6 = 42): ``≈ 80``.
+* time signals, once per distinct stage time (t + h/2 for stages 2 and 3, t + h
+  for stage 4 and the next step's stage 1: twice per step): the reference (5.50)
+  (sin, cos, 8 flops; the second joint's identical path is copied) and the
+  sinusoidal deadzone widths (2 sin, 4 flops, the same for both joints):
+  ``12`` flops + 4 transcendentals.
+* per right-hand-side evaluation (×4 per step), shared part ``≈ 50`` flops + 2
+  transcendentals: e and ė (4), r (4), inverse deadzone and deadzone (≈ 12), PLANT
+  forward dynamics (2 × 2 closed-form solve, ≈ 30) with cos q₂, sin q₂ computed
+  once per evaluation.
+* adaptive law: the regressor Y(q, q̇, q̇_r, q̈_r) (≈ 30) and f_rigid = Y θ (20),
+  f̂ = Y θ̂ (28), τ (4), leakage σ‖e‖ (4 + √), θ̂̇ = Γ Yᵀ r − Γ ℓ θ̂ (7 × 6 = 42):
+  ``≈ 130``.
 * MLNN law (L = 10 hidden units, X of 11 entries): A = V̂ᵀX (2·11·10 = 220), σ and
   σ' (L exp, 5 L = 50), f̂ = Ŵᵀσ̂ (2·11·2 = 44), τ with the robust terms (≈ 20),
   Ŵ̇ and Ŵr (2·11 + 2·22 + 44 = 110), V̂̇ (3·11·10 = 330): ``≈ 775`` + L exp;
-  ‖Ŵ‖ (11 × 2, closed form 2×2 Gram): 76.
+  ‖Ŵ‖ (11 × 2, closed form 2×2 Gram): 76.  The regressor and f_rigid (50) only
+  feed the recorded estimation error: once per step (first stage).
   Thesis variant: ‖V̂‖₂ by one Rayleigh-quotient step certified by its own LDLᵀ
   factor (:func:`neuroadapt._kernels.spectral.spectral_norm`): Gram VᵀV in 2-row
   tiles 2·60·11 = 1 320, two Rayleigh quotients 2·(2k² + 2k) = 440, LDLᵀ of
@@ -52,9 +58,10 @@ sin, cos, exp counted separately as "transcendentals" and also as one flop each)
   norms 2·110 + 2·22 = 264 (replacing the 76 and the 2 600) and σ-modification
   2·(22 + 110) = 264.
 
-Per step: adaptive 13·11 + 30 + 4·(120 + 80) ≈ 970 flops; MLNN thesis
-13·136 + 30 + 4·(120 + 775 + 76 + 2 600) ≈ 16 100; MLNN corrected
-13·136 + 30 + 4·(120 + 775 + 264 + 264) ≈ 7 500.  These are the counts
+Per step, with P = 13 n_x + 30 + 2·(12 + 4) for the RK4 combination, accumulators
+and time signals: adaptive P + 4·(50 + 2 + 130) ≈ 930 flops; MLNN thesis
+P + 50 + 4·(50 + 2 + 775 + 10 + 76 + 2 600) ≈ 15 900; MLNN corrected
+P + 50 + 4·(50 + 2 + 775 + 10 + 264 + 264) ≈ 7 300.  These are the counts
 :func:`flops_per_step` returns; GFLOP/s = flops/step × steps / seconds.
 
 The bench also measures the spectral norm alone (µs per call on the recorded V̂(t) of

@@ -50,17 +50,21 @@ def flops_per_step(case: str) -> dict[str, int]:
     Returns ``{"flops": …, "transcendentals": …}``; the flop total already counts
     each transcendental (sin, cos, exp) as one.
     """
-    shared, shared_tr = 120, 12
+    # per step: time signals twice (12 flops + 4 transcendentals each); per
+    # evaluation: a shared part (50 + cos q₂, sin q₂) and the law
+    shared, shared_tr = 50, 2
+    once = 0  # per step, first stage only (the MLNN's regressor for f_rigid)
     if case == "adaptive":
-        nx, law, tr = 11, 80, 0
+        nx, law, tr = 11, 130, 0
     elif case == "mlnn-thesis":
-        nx, law, tr = 136, 775 + 76 + 2600, 10
+        nx, law, tr, once = 136, 775 + 76 + 2600, 10, 50
     elif case == "mlnn-corrected":
-        nx, law, tr = 136, 775 + 264 + 264, 10
+        nx, law, tr, once = 136, 775 + 264 + 264, 10, 50
     else:
         raise ValueError(f"case {case!r} does not exist (allowed: {', '.join(CASES)})")
-    trans = 4 * (shared_tr + tr)
-    return {"flops": 13 * nx + 30 + 4 * (shared + law) + trans, "transcendentals": trans}
+    trans = 2 * 4 + 4 * (shared_tr + tr)
+    flops = 13 * nx + 30 + 2 * 12 + once + 4 * (shared + law) + trans
+    return {"flops": flops, "transcendentals": trans}
 
 
 def _scenario(case: str, horizon: float, **extra):
