@@ -133,7 +133,7 @@ def nn_input(sig, X, xo):
         X[xo + 1 + 4 * n + j] = sig[QDD_DES, j]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def regressor_control(plant_kind, sig, c2, s2, alpha, Y, yo):
     """The adaptive blocks' regressor Y(q, q̇, q_d, q̇_d) = −Y_SL(q, q̇, q̇_r, q̈_r) (5.5),
     row-major (n × p) into Y[yo:yo + n p]; c2, s2 = cos, sin of the measured q₂.
@@ -162,7 +162,7 @@ def f_rigid(plant_kind, pp, sig, Y, yo):
         sig[F_TRUE, i] = fr
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def law(ckind, plant_kind, pp, cp, t, sig, c2, s2, xv, xo, dxv, dxo, work, warm, record):
     """Evaluate one control law.  Returns True if the law has an estimate f̂.
 
@@ -195,7 +195,7 @@ def law(ckind, plant_kind, pp, cp, t, sig, c2, s2, xv, xo, dxv, dxo, work, warm,
     return False
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def law_pid(cp, sig, xv, xo, dxv, dxo):
     """τ = −(K_p e + K_i ∫e + K_d ė), per joint (block Two Link PID); ẋ_c = e."""
     n = sig.shape[1]
@@ -206,7 +206,7 @@ def law_pid(cp, sig, xv, xo, dxv, dxo):
     return False
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def law_adaptive(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     """Classical adaptive law (one link (4.17)–(4.23); two links (5.6)–(5.7))."""
     alpha = cp[0]
@@ -245,7 +245,7 @@ def law_adaptive(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record
     return True
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     """Composite adaptive law (Slotine & Li 1989; §3.3 filtering (3.5)–(3.17)).
 
@@ -301,7 +301,7 @@ def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, recor
     return True
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def nn_prologue(plant_kind, pp, cp, sig, c2, s2, work, record):
     """The neural laws' input X = work[0:1 + 5n], and (if ``record``) f_rigid = Y θ
     into sig[F_TRUE] from the adaptive blocks' regressor, for the estimation error
@@ -315,7 +315,7 @@ def nn_prologue(plant_kind, pp, cp, sig, c2, s2, work, record):
     return nin + n * plants.n_params(plant_kind)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def law_slnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     """τ = −Ŵᵀ φ − K r,  Ŵ̇ = Γ_w φ rᵀ − Γ_w ℓ Ŵ   (5.16), (5.17), SLNN block."""
     n = sig.shape[1]
@@ -356,7 +356,7 @@ def law_slnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     return True
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def law_mlnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, warm, record):
     """MLNN block: σ̂ = [1, σ(V̂ᵀX)], (5.37)–(5.38) (+ σ-mod (5.44)–(5.45) if on), and
     τ = −Ŵᵀσ̂ − K r − e − c_v (v̄ + ‖V̂‖)² r − c_w (w̄ + ‖Ŵ‖)² r.
