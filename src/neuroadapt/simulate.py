@@ -137,13 +137,15 @@ def _true_params(s: Scenario) -> np.ndarray | None:
     return m.theta[:5]
 
 
-def _theta_error(s: Scenario, states: dict[str, np.ndarray]) -> np.ndarray | None:
-    """‖θ̂ − θ‖ along the recorded states (rigid-body part), or None without a θ̂."""
+def _theta_error(s: Scenario, a: Assembled, X: np.ndarray) -> np.ndarray | None:
+    """‖θ̂ − θ‖ along the recorded states X (rigid-body part), or None without a θ̂."""
     theta = _true_params(s)
     if theta is None:
         return None
-    d = states["Phi_hat" if "Phi_hat" in states else "theta_hat"][:, :theta.size] - theta
-    return np.sqrt(np.einsum("ij,ij->i", d, d))
+    off = a.states["Phi_hat" if "Phi_hat" in a.states else "theta_hat"][0]
+    out = np.empty(X.shape[0])
+    _l.estimate_error(np.ascontiguousarray(X), off, np.ascontiguousarray(theta, dtype=float), out)
+    return out
 
 
 def _state_dict(a: Assembled, X: np.ndarray) -> dict[str, np.ndarray]:
@@ -228,7 +230,7 @@ def simulate(scenario: Scenario) -> Result:
     wall = time.perf_counter() - start
     n = a.n
     states = _state_dict(a, X)
-    err = _theta_error(scenario, states)
+    err = _theta_error(scenario, a, X)
     if err is not None:
         states["theta_error"] = err
         m["theta_error_final"] = float(err[-1])
@@ -264,7 +266,7 @@ def _pad_rows(arrays: list[np.ndarray]) -> np.ndarray:
 def _batch_metrics(s: Scenario, a: Assembled, acc: np.ndarray, x_end: np.ndarray) -> dict:
     """The metrics of :func:`simulate` from a batch row (same formulas, same order)."""
     m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1, s.controller.kind in ESTIMATING)
-    err = _theta_error(s, _state_dict(a, x_end[None, :]))
+    err = _theta_error(s, a, x_end[None, :])
     if err is not None:
         m["theta_error_final"] = float(err[-1])
     m.update(a.info)

@@ -176,7 +176,8 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
             u_prev[j] = sig[U, j]
         if k % stride == 0:
             i = k // stride
-            rec_x[i, :] = x
+            for c in range(nx):
+                rec_x[i, c] = x[c]
             for r in range(N_AUX):
                 for j in range(n):
                     rec_aux[r, i, j] = sig[r, j]
@@ -203,6 +204,18 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
         if bad:
             return DIVERGED, k + 1, x
     return OK, n_steps, x
+
+
+@njit(cache=True, _nrt=False)
+def estimate_error(X, off, theta, out):
+    """out[i] = ‖X[i, off:off + p] − θ‖ for every recorded row i (p = len(θ))."""
+    p = theta.shape[0]
+    for i in range(X.shape[0]):
+        s = 0.0
+        for c in range(p):
+            d = X[i, off + c] - theta[c]
+            s += d * d
+        out[i] = np.sqrt(s)
 
 
 @njit(cache=True)
