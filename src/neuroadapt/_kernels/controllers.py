@@ -2,10 +2,15 @@
 params) to the controller torque τ, the derivative of its own states, and (for the
 adaptive and neural laws) its estimate f̂ of the unknown dynamics f in M ṙ = f + τ − C r.
 
-Calling convention (no array views in the hot path, see :mod:`.signals`): a law reads
-the measurement, the reference, e and ė from rows of the signal array ``sig`` and
-writes r, τ, f̂ and f_rigid there; its states are ``xv[xo:xo + n_states]`` and their
+Calling convention (few array arguments, see :mod:`.signals`): a law reads the
+measurement, the reference, e and ė from rows of the signal array ``sig`` and writes
+r, τ, f̂ and f_rigid there; its states are ``xv[xo:xo + n_states]`` and their
 derivatives go to ``dxv[dxo:…]``; ``work`` is flat scratch indexed by offsets.
+
+The dispatcher :func:`law` and the small laws (PID, adaptive) are inlined into the
+right-hand side (``inline='always'``): a call with a dozen array arguments costs tens of
+ns, as much as the whole adaptive law.  The large neural and composite laws stay calls;
+inlining them too doubled the cold compile time (≈ 50 → 85 s) for no measured gain.
 
 Controller parameter arrays ``cp`` always start with α (the filtered-error gain,
 r = ė + α e (5.2); for laws that do not use r it only sets the reported r).
@@ -67,8 +72,8 @@ def work_size(ckind, plant_kind, cp):
     n = plants.n_joints(plant_kind)
     p = plants.n_params(plant_kind)
     L = int(cp[1]) if ckind == SLNN or ckind == MLNN else 0
-    # regressors (3 n p: composite), the neural input (1 + 5n), the MLNN's vectors
-    # (4 L + 2), and the spectral norm's scratch (at most 3 L² + 3 L)
+    # an upper bound: the composite law's Y, G, R (3 n p) and ε (n), the neural input
+    # (1 + 5n), the MLNN's vectors (4 L + 2) and the spectral norm's scratch (≤ 3 L² + 3 L)
     return 3 * n * p + 2 * n + (1 + 5 * n) + 4 * L + 2 + 3 * L * L + 3 * L
 
 
@@ -245,7 +250,7 @@ def law_adaptive(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record
     return True
 
 
-@njit(cache=True, _nrt=False, inline='always')
+@njit(cache=True, _nrt=False)
 def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     """Composite adaptive law (Slotine & Li 1989; §3.3 filtering (3.5)–(3.17)).
 
@@ -301,7 +306,7 @@ def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, recor
     return True
 
 
-@njit(cache=True, _nrt=False, inline='always')
+@njit(cache=True, _nrt=False)
 def nn_prologue(plant_kind, pp, cp, sig, c2, s2, work, record):
     """The neural laws' input X = work[0:1 + 5n], and (if ``record``) f_rigid = Y θ
     into sig[F_TRUE] from the adaptive blocks' regressor, for the estimation error
@@ -315,7 +320,7 @@ def nn_prologue(plant_kind, pp, cp, sig, c2, s2, work, record):
     return nin + n * plants.n_params(plant_kind)
 
 
-@njit(cache=True, _nrt=False, inline='always')
+@njit(cache=True, _nrt=False)
 def law_slnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     """τ = −Ŵᵀ φ − K r,  Ŵ̇ = Γ_w φ rᵀ − Γ_w ℓ Ŵ   (5.16), (5.17), SLNN block."""
     n = sig.shape[1]
@@ -356,7 +361,7 @@ def law_slnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record):
     return True
 
 
-@njit(cache=True, _nrt=False, inline='always')
+@njit(cache=True, _nrt=False)
 def law_mlnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, warm, record):
     """MLNN block: σ̂ = [1, σ(V̂ᵀX)], (5.37)–(5.38) (+ σ-mod (5.44)–(5.45) if on), and
     τ = −Ŵᵀσ̂ − K r − e − c_v (v̄ + ‖V̂‖)² r − c_w (w̄ + ‖Ŵ‖)² r.
