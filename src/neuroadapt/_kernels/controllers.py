@@ -91,27 +91,6 @@ def leakage(kind, sigma, sig):
 
 
 @njit(cache=True, _nrt=False)
-def sum_squares(a, o, m):
-    """Σ a[o:o + m]² with four partial sums (a single running sum would be one chain
-    of m dependent additions, latency-bound)."""
-    s0 = 0.0
-    s1 = 0.0
-    s2 = 0.0
-    s3 = 0.0
-    i = 0
-    while i + 4 <= m:
-        s0 += a[o + i] * a[o + i]
-        s1 += a[o + i + 1] * a[o + i + 1]
-        s2 += a[o + i + 2] * a[o + i + 2]
-        s3 += a[o + i + 3] * a[o + i + 3]
-        i += 4
-    while i < m:
-        s0 += a[o + i] * a[o + i]
-        i += 1
-    return (s0 + s1) + (s2 + s3)
-
-
-@njit(cache=True, _nrt=False)
 def logistic(a):
     return 1.0 / (1.0 + np.exp(-a))
 
@@ -411,13 +390,9 @@ def law_mlnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, warm, reco
         sg = logistic(A[l])
         S[1 + l] = sg
         D[l] = activation_derivative(sg, deriv)
-    if norm_kind == NORM_FROBENIUS:
-        nV = np.sqrt(sum_squares(V, 0, nin * L))
-        nWn = np.sqrt(sum_squares(W, 0, nW))
-    else:
-        scratch = work[off + 4 * L + 2:]
-        nV = matrix_norm(norm_kind, xv, xo + nW, nin, L, warm, 0, scratch)
-        nWn = matrix_norm(norm_kind, xv, xo, L + 1, n, warm, L, scratch)
+    scratch = work[off + 4 * L + 2:]
+    nV = matrix_norm(norm_kind, xv, xo + nW, nin, L, warm, 0, scratch)
+    nWn = matrix_norm(norm_kind, xv, xo, L + 1, n, warm, L, scratch)
     robust = c_v * (v_bar + nV) ** 2 + c_w * (w_bar + nWn) ** 2
     for j in range(n):
         fh = 0.0

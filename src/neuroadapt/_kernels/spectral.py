@@ -37,12 +37,24 @@ PD_TOL = 64 * EPS
 
 
 @njit(cache=True)
-def frobenius(A):
-    s = 0.0
-    for i in range(A.shape[0]):
-        for j in range(A.shape[1]):
-            s += A[i, j] * A[i, j]
-    return np.sqrt(s)
+def sum_squares(a, o, m):
+    """Σ a[o:o + m]² with four partial sums (a single running sum would be one chain
+    of m dependent additions, latency-bound)."""
+    s0 = 0.0
+    s1 = 0.0
+    s2 = 0.0
+    s3 = 0.0
+    i = 0
+    while i + 4 <= m:
+        s0 += a[o + i] * a[o + i]
+        s1 += a[o + i + 1] * a[o + i + 1]
+        s2 += a[o + i + 2] * a[o + i + 2]
+        s3 += a[o + i + 3] * a[o + i + 3]
+        i += 4
+    while i < m:
+        s0 += a[o + i] * a[o + i]
+        i += 1
+    return (s0 + s1) + (s2 + s3)
 
 
 @njit(cache=True, fastmath=_FM)
@@ -484,7 +496,4 @@ def matrix_norm(kind, a, ao, m, k, v, vo, s):
     """‖A‖ of the m × k row-major block a[ao:ao + m k]: spectral or Frobenius."""
     if kind == NORM_SPECTRAL:
         return spectral_norm_flat(a, ao, m, k, v, vo, s)
-    acc = 0.0
-    for i in range(m * k):
-        acc += a[ao + i] * a[ao + i]
-    return np.sqrt(acc)
+    return np.sqrt(sum_squares(a, ao, m * k))
