@@ -205,22 +205,21 @@ def law_adaptive(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record
         r = sig[R, 0]
         fh = y0 * xv[xo] + y1 * xv[xo + 1]
         sig[F_HAT, 0] = fh
-        sig[F_TRUE, 0] = y0 * pp[1] + y1 * pp[0]
+        if record:
+            sig[F_TRUE, 0] = y0 * pp[1] + y1 * pp[0]
         sig[TAU, 0] = -fh - K * r
         dxv[dxo] = Gamma * y0 * r - Gamma * ell * xv[xo]
         dxv[dxo + 1] = Gamma * y1 * r - Gamma * ell * xv[xo + 1]
         return True
     # τ = −Y θ̂ − k r, θ̂̇ = Γ Yᵀ r − Γ ℓ θ̂  (5.6), (5.7), AdaptiveController block
     regressor_control(plant_kind, sig, c2, s2, alpha, work, 0)
+    if record:
+        f_rigid(plant_kind, pp, sig, work, 0)
     for i in range(2):
         fh = 0.0
-        fr = 0.0
         for k in range(7):
             fh += work[i * 7 + k] * xv[xo + k]
-            if k < 5:
-                fr += work[i * 7 + k] * pp[k]
         sig[F_HAT, i] = fh
-        sig[F_TRUE, i] = fr
         sig[TAU, i] = -fh - K * sig[R, i]
     r0 = sig[R, 0]
     r1 = sig[R, 1]
@@ -257,18 +256,15 @@ def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, recor
     th0 = xo
     h0 = xo + p
     tf0 = xo + p + n * p
+    if record:
+        f_rigid(plant_kind, pp, sig, work, Y0)
     for i in range(n):
         fh = 0.0
-        fr = 0.0
         pred = 0.0
         for k in range(p):
-            y = work[Y0 + i * p + k]
-            fh += y * xv[th0 + k]
-            if k < p - n:
-                fr += y * pp[k]
+            fh += work[Y0 + i * p + k] * xv[th0 + k]
             pred += (work[G0 + i * p + k] + xv[h0 + i * p + k]) * xv[th0 + k]
         sig[F_HAT, i] = fh
-        sig[F_TRUE, i] = fr
         sig[TAU, i] = -fh - K * sig[R, i]
         work[e0 + i] = xv[tf0 + i] - pred
     for k in range(p):

@@ -35,11 +35,6 @@ DIVERGED = 1
 
 
 @njit(cache=True)
-def work_size(ckind, plant_kind, cp):
-    return controllers.work_size(ckind, plant_kind, cp)
-
-
-@njit(cache=True)
 def warm_size(ckind, cp, n):
     """Length of the ``warm`` array: the MLNN's top singular vectors of V̂ and Ŵ."""
     return int(cp[1]) + n + 2 if ckind == controllers.MLNN else 4
@@ -160,7 +155,7 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
     sig_h = np.zeros((N_SIG, n))  # stages 2 and 3, at t_k + h/2
     sig_e = np.zeros((N_SIG, n))  # stage 4, at t_{k+1}
     u_prev = np.zeros(n)
-    work = np.zeros(work_size(ckind, plant_kind, cp))
+    work = np.zeros(controllers.work_size(ckind, plant_kind, cp))
     warm = np.zeros(warm_size(ckind, cp, n))
     acc[:, :] = 0.0
     h2 = 0.5 * dt
@@ -224,7 +219,7 @@ def rhs_only(t, x, plant_kind, pp, ap, rp, ckind, cp, warm):
     n = plants.n_joints(plant_kind)
     dx = np.empty(x.shape[0])
     sig = np.zeros((N_SIG, n))
-    work = np.zeros(work_size(ckind, plant_kind, cp))
+    work = np.zeros(controllers.work_size(ckind, plant_kind, cp))
     # continuous controller, stateless chain (solve_ivp has no fixed grid to step on)
     sp = np.zeros(sensors.NOISE)
     hs = np.zeros(actuators.chain_state_size(ap, n))
