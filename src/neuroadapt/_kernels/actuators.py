@@ -212,7 +212,7 @@ def chain_element(ap, i, j, n, u, hs, step, commit):
     return u
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def joint_step(ap, j, n, tau, d_plus, d_minus, hs, step, commit):
     """Joint ``j``: controller torque τ → command u (inverse deadzone) → chain →
     deadzone with widths (d⁺, d⁻) → τ_in.  Returns ``(u, τ_in)``."""
@@ -226,7 +226,7 @@ def joint_step(ap, j, n, tau, d_plus, d_minus, hs, step, commit):
     return u, deadzone(v, d_plus, d_minus)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def apply_rows(ap, sig, tau_row, u_row, tau_in_row, dp_row, dm_row, hs, commit):
     """:func:`joint_step` for every joint on rows of the signal array ``sig`` (the
     widths already in rows ``dp_row``, ``dm_row``).

@@ -373,14 +373,35 @@ def law_mlnn(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, warm, reco
     S = work[off + L:off + 2 * L + 1]
     D = work[off + 2 * L + 1:off + 3 * L + 1]
     Wr = work[off + 3 * L + 1:off + 4 * L + 2]
-    # A = V̂ᵀX, accumulated row by row of V̂ (contiguous inner loop)
-    for l in range(L):
-        A[l] = 0.0
-    for i in range(nin):
-        xi = X[i]
-        b = i * L
-        for l in range(L):
-            A[l] += V[b + l] * xi
+    # A = V̂ᵀX: four columns of V̂ at a time, each sum in a register (summed in row
+    # order i = 0 … nin − 1, as a plain dot product)
+    l = 0
+    while l + 4 <= L:
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        a3 = 0.0
+        b = l
+        for i in range(nin):
+            xi = X[i]
+            a0 += V[b] * xi
+            a1 += V[b + 1] * xi
+            a2 += V[b + 2] * xi
+            a3 += V[b + 3] * xi
+            b += L
+        A[l] = a0
+        A[l + 1] = a1
+        A[l + 2] = a2
+        A[l + 3] = a3
+        l += 4
+    while l < L:
+        a0 = 0.0
+        b = l
+        for i in range(nin):
+            a0 += V[b] * X[i]
+            b += L
+        A[l] = a0
+        l += 1
     S[0] = 1.0
     for l in range(L):
         sg = logistic(A[l])

@@ -62,7 +62,7 @@ def friction(kind, pp, qd, out):
     out[1] = pp[4] * qd[1]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def trig(kind, q2):
     """(cos q₂, sin q₂), the only trigonometry of the arm's dynamics; (1, 0) for one link."""
     if kind == ONE_LINK:
@@ -70,7 +70,7 @@ def trig(kind, q2):
     return np.cos(q2), np.sin(q2)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def accel(kind, pp, c2, s2, qd1, qd2, tau1, tau2):
     """(q̈₁, q̈₂) = M⁻¹ (τ_in − C q̇ − F_v q̇), the PLANT block (2×2 solved in closed
     form), from c2 = cos q₂, s2 = sin q₂; for one link (q̈, 0) with J q̈ = τ − B q̇."""

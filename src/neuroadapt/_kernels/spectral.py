@@ -38,23 +38,32 @@ PD_TOL = 64 * EPS
 
 @njit(cache=True)
 def sum_squares(a, o, m):
-    """Σ a[o:o + m]² with four partial sums (a single running sum would be one chain
-    of m dependent additions, latency-bound)."""
+    """Σ a[o:o + m]² with eight partial sums (a single running sum would be one chain
+    of m dependent additions, latency-bound; eight keep both FMA ports busy)."""
     s0 = 0.0
     s1 = 0.0
     s2 = 0.0
     s3 = 0.0
-    i = 0
-    while i + 4 <= m:
-        s0 += a[o + i] * a[o + i]
-        s1 += a[o + i + 1] * a[o + i + 1]
-        s2 += a[o + i + 2] * a[o + i + 2]
-        s3 += a[o + i + 3] * a[o + i + 3]
-        i += 4
-    while i < m:
-        s0 += a[o + i] * a[o + i]
-        i += 1
-    return (s0 + s1) + (s2 + s3)
+    s4 = 0.0
+    s5 = 0.0
+    s6 = 0.0
+    s7 = 0.0
+    b = _u(o)
+    e = b + _u(m)
+    while b + _u(8) <= e:
+        s0 += a[b] * a[b]
+        s1 += a[b + _1] * a[b + _1]
+        s2 += a[b + _2] * a[b + _2]
+        s3 += a[b + _3] * a[b + _3]
+        s4 += a[b + _4] * a[b + _4]
+        s5 += a[b + _5] * a[b + _5]
+        s6 += a[b + _6] * a[b + _6]
+        s7 += a[b + _7] * a[b + _7]
+        b += _u(8)
+    while b < e:
+        s0 += a[b] * a[b]
+        b += _1
+    return ((s0 + s1) + (s2 + s3)) + ((s4 + s5) + (s6 + s7))
 
 
 @njit(cache=True, fastmath=_FM)
