@@ -160,6 +160,8 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
     acc[:, :] = 0.0
     h2 = 0.5 * dt
     m = sampled.period_steps(sp)
+    i_rec = 0  # next recorded sample, at step k_rec = i_rec stride
+    k_rec = 0
     time_signals(rp, ap, 0.0, n, sig)
     for k in range(n_steps + 1):
         t = k * dt
@@ -169,13 +171,14 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
         accumulate(acc, sig, u_prev, k, n_steps, dt)
         for j in range(n):
             u_prev[j] = sig[U, j]
-        if k % stride == 0:
-            i = k // stride
+        if k == k_rec:
             for c in range(nx):
-                rec_x[i, c] = x[c]
+                rec_x[i_rec, c] = x[c]
             for r in range(N_AUX):
                 for j in range(n):
-                    rec_aux[r, i, j] = sig[r, j]
+                    rec_aux[r, i_rec, j] = sig[r, j]
+            i_rec += 1
+            k_rec += stride
         if k == n_steps:
             break
         t_next = (k + 1) * dt
