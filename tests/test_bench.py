@@ -73,3 +73,18 @@ def test_cli_exit_codes(wrong_plant):
     r = CliRunner().invoke(app, ["bench", "--short", "--case", "nonsense"])
     assert r.exit_code == 2
     assert "nonsense" in r.output and "mlnn-thesis" in r.output
+
+
+def test_cli_unwritable_out_fails_before_running(tmp_path, monkeypatch):
+    """A results path that cannot be written is refused at once (exit 2, the path named),
+    not after minutes of timing, and nothing is written."""
+    calls = []
+    monkeypatch.setattr(core, "run_bench", lambda **kw: calls.append(kw))
+    blocker = tmp_path / "a_file"
+    blocker.write_text("x")
+    for bad in (blocker / "results.json", tmp_path):
+        r = CliRunner().invoke(app, ["bench", "--short", "--out", str(bad)])
+        assert r.exit_code == 2, r.output
+        assert "--out" in r.output and str(bad) in r.output
+    assert calls == []
+    assert blocker.read_text() == "x" and sorted(p.name for p in tmp_path.iterdir()) == ["a_file"]

@@ -381,16 +381,35 @@ def main(argv: list[str] | None = None) -> int:
     return execute(short=a.short, reps=a.reps, out=a.out, cases=a.case)
 
 
+def _check_out(out: Path) -> str | None:
+    """Why the results file ``out`` cannot be written, or None (checked before the run,
+    which takes minutes)."""
+    if out.is_dir():
+        return f"--out {str(out)!r} is a directory (expected a file path such as bench/results.json)"
+    parent = out.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        return f"--out {str(out)!r}: {str(parent)!r} is not a directory"
+    if not os.access(parent, os.W_OK):
+        return f"--out {str(out)!r}: {str(parent)!r} is not writable"
+    return None
+
+
 def execute(short: bool, reps: int | None, out: Path | None, cases: list[str] | None) -> int:
-    """Run, print the Markdown table, write the JSON; exit code 0, or 1 on disagreement."""
+    """Run, print the Markdown table, write the JSON; exit code 0, 1 on disagreement, 2 if
+    the results file cannot be written (checked first)."""
+    if out is None and not short:
+        out = Path("bench") / "results.json"
+    if out is not None and (why := _check_out(out)) is not None:
+        print(f"error: {why}", file=sys.stderr)
+        return 2
     try:
         res = run_bench(short=short, reps=reps, cases=tuple(cases) if cases else None)
     except Disagreement as err:
         print(f"error: implementations disagree: {err}", file=sys.stderr)
         return 1
     print(markdown(res))
-    if out is None and not short:
-        out = Path("bench") / "results.json"
     if out is not None:
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = out.with_name(out.name + ".tmp")
