@@ -147,7 +147,7 @@ def softplus(a):
     return np.log1p(np.exp(a))
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def widths(ap, t, j, n):
     """Deadzone widths (d⁺(t), d⁻(t)) of joint ``j``; (0, 0) where it is off."""
     kind = int(ap[0])
@@ -243,7 +243,7 @@ def apply_rows(ap, sig, tau_row, u_row, tau_in_row, dp_row, dm_row, hs, commit):
         hs[0] = step + 1
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def widths_into(ap, t, n, sig, dp_row, dm_row):
     """The deadzone widths at t into rows ``dp_row``, ``dm_row`` of ``sig``.
 

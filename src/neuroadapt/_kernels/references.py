@@ -10,7 +10,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def joint(rp, t, j):
     """(q_d, q̇_d, q̈_d) of joint ``j`` at time t."""
     K = int(rp[0])
@@ -36,7 +36,7 @@ def evaluate(rp, t, n, q_des, qd_des, qdd_des):
         q_des[j], qd_des[j], qdd_des[j] = joint(rp, t, j)
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def into(rp, t, n, sig, row):
     """The reference at t into rows ``row``, ``row + 1``, ``row + 2`` of ``sig``.
 
