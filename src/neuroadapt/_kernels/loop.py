@@ -57,7 +57,7 @@ def copy_time_signals(src, dst):
         dst[D_MINUS, j] = src[D_MINUS, j]
 
 
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False, inline='always')
 def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, commit, record):
     """ẋ = f(t, x) of the closed loop; returns True if the law has an estimate f̂.
 
@@ -142,57 +142,108 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
     ``sp`` / ``hs`` (see :func:`rhs`): with a sampled controller (period m steps) the
     controller is sampled at every k with k mod m = 0, before the step's first stage;
     ``hs`` is updated in place (pass a fresh copy per run).
+
+    This function owns the buffers (it allocates, so it keeps numba's reference
+    counting); the steps run in :func:`steps`, without it, one call per sample period
+    (one call in all for a continuous controller).
     """
     nx = x0.shape[0]
     n = plants.n_joints(plant_kind)
-    x = x0.copy()
-    xs = np.empty(nx)
-    k1 = np.empty(nx)
-    k2 = np.empty(nx)
-    k3 = np.empty(nx)
-    k4 = np.empty(nx)
-    sig = np.zeros((N_SIG, n))  # stage 1, at t_k: the recorded signals
-    sig_h = np.zeros((N_SIG, n))  # stages 2 and 3, at t_k + h/2
-    sig_e = np.zeros((N_SIG, n))  # stage 4, at t_{k+1}
+    xb = np.empty(2 * nx)  # the state x, then the stage state
+    xb[:nx] = x0
+    kb = np.empty(4 * nx)  # k1 … k4
+    # the signals at t_k (stage 1: the recorded ones), t_k + h/2 (stages 2, 3), t_{k+1}
+    sigs = np.zeros((3, N_SIG, n))
     u_prev = np.zeros(n)
     work = np.zeros(controllers.work_size(ckind, plant_kind, cp))
     warm = np.zeros(warm_size(ckind, cp, n))
     acc[:, :] = 0.0
-    h2 = 0.5 * dt
     m = sampled.period_steps(sp)
-    i_rec = 0  # next recorded sample, at step k_rec = i_rec stride
-    k_rec = 0
-    time_signals(rp, ap, 0.0, n, sig)
-    for k in range(n_steps + 1):
-        t = k * dt
-        if m > 0 and k % m == 0:
-            sampled.sample(k // m, t, x, plant_kind, pp, rp, ckind, cp, sp, hs, work, warm)
-        rhs(t, x, k1, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, True, True)
-        accumulate(acc, sig, u_prev, k, n_steps, dt)
-        for j in range(n):
-            u_prev[j] = sig[U, j]
-        if k == k_rec:
-            for c in range(nx):
-                rec_x[i_rec, c] = x[c]
-            for r in range(N_AUX):
-                for j in range(n):
-                    rec_aux[r, i_rec, j] = sig[r, j]
-            i_rec += 1
-            k_rec += stride
-        if k == n_steps:
+    time_signals(rp, ap, 0.0, n, sigs[0])
+    k = 0
+    status = OK
+    while k <= n_steps:
+        if m > 0:
+            sampled.sample(k // m, k * dt, xb[:nx], plant_kind, pp, rp, ckind, cp, sp, hs, work, warm)
+        last = n_steps if m == 0 else min(k + m - 1, n_steps)
+        status, k = steps(k, last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, stride, bound,
+                          rec_x, rec_aux, acc, sp, hs, xb, kb, sigs, u_prev, work, warm)
+        if status != OK:
             break
+    return status, min(k, n_steps), xb[:nx].copy()
+
+
+@njit(cache=True, _nrt=False)
+def steps(k_first, k_last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, stride, bound,
+          rec_x, rec_aux, acc, sp, hs, xb, kb, sigs, u_prev, work, warm):
+    """Steps k = k_first … k_last of :func:`integrate` on its buffers (``xb``: x, stage
+    state; ``kb``: k1 … k4; ``sigs``: the signals at t_k, t_k + h/2, t_{k+1}, the first
+    holding those at t_{k_first}).  Returns ``(status, k)``: the next step, or the step
+    reached when diverged.
+
+    The four stages go through one call site of the right-hand side, inlined here: a
+    call passes every array as a struct of several words, which cost as much as a
+    small law, and four inlined copies would crowd the instruction cache.
+    """
+    nx = rec_x.shape[1]
+    n = sigs.shape[2]
+    x = xb[0:nx]
+    xs = xb[nx:2 * nx]
+    sig = sigs[0]
+    sig_h = sigs[1]
+    sig_e = sigs[2]
+    k1 = kb[0:nx]
+    k2 = kb[nx:2 * nx]
+    k3 = kb[2 * nx:3 * nx]
+    k4 = kb[3 * nx:4 * nx]
+    h2 = 0.5 * dt
+    i_rec = (k_first + stride - 1) // stride  # the next recorded sample, at step k_rec
+    k_rec = i_rec * stride
+    for k in range(k_first, k_last + 1):
+        t = k * dt
         t_next = (k + 1) * dt
-        time_signals(rp, ap, t + h2, n, sig_h)
-        time_signals(rp, ap, t_next, n, sig_e)
-        for i in range(nx):
-            xs[i] = x[i] + h2 * k1[i]
-        rhs(t + h2, xs, k2, sig_h, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False, False)
-        for i in range(nx):
-            xs[i] = x[i] + h2 * k2[i]
-        rhs(t + h2, xs, k3, sig_h, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False, False)
-        for i in range(nx):
-            xs[i] = x[i] + dt * k3[i]
-        rhs(t_next, xs, k4, sig_e, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False, False)
+        for stage in range(4):
+            if stage == 0:
+                ts = t
+                xin = x
+                kout = k1
+                sg = sig
+            elif stage == 1:
+                time_signals(rp, ap, t + h2, n, sig_h)
+                time_signals(rp, ap, t_next, n, sig_e)
+                for i in range(nx):
+                    xs[i] = x[i] + h2 * k1[i]
+                ts = t + h2
+                xin = xs
+                kout = k2
+                sg = sig_h
+            elif stage == 2:
+                for i in range(nx):
+                    xs[i] = x[i] + h2 * k2[i]
+                kout = k3
+            else:
+                for i in range(nx):
+                    xs[i] = x[i] + dt * k3[i]
+                ts = t_next
+                kout = k4
+                sg = sig_e
+            # the first stage commits the actuator chain's step and is recorded
+            first = stage == 0
+            rhs(ts, xin, kout, sg, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, first, first)
+            if first:
+                accumulate(acc, sig, u_prev, k, n_steps, dt)
+                for j in range(n):
+                    u_prev[j] = sig[U, j]
+                if k == k_rec:
+                    for c in range(nx):
+                        rec_x[i_rec, c] = x[c]
+                    for r in range(N_AUX):
+                        for j in range(n):
+                            rec_aux[r, i_rec, j] = sig[r, j]
+                    i_rec += 1
+                    k_rec += stride
+                if k == n_steps:
+                    return OK, k + 1
         copy_time_signals(sig_e, sig)
         bad = False
         for i in range(nx):
@@ -200,8 +251,8 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
             if not abs(x[i]) <= bound:
                 bad = True
         if bad:
-            return DIVERGED, k + 1, x
-    return OK, n_steps, x
+            return DIVERGED, k + 1
+    return OK, k_last + 1
 
 
 @njit(cache=True, _nrt=False)
