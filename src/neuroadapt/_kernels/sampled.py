@@ -107,15 +107,14 @@ def advance(t, x, xo, k1, plant_kind, pp, ckind, cp, sp, hs, sig, work, warm):
     k4 = k1 + 3 * nxc
     xs = k1 + 4 * nxc
     c2, s2 = plants.trig(plant_kind, sig[Q_M, n - 1])
-    for i in range(nxc):
-        hs[xs + i] = x[xo + i] + 0.5 * Ts * hs[k1 + i]
-    controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, hs, xs, hs, k2, work, warm, False)
-    for i in range(nxc):
-        hs[xs + i] = x[xo + i] + 0.5 * Ts * hs[k2 + i]
-    controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, hs, xs, hs, k3, work, warm, False)
-    for i in range(nxc):
-        hs[xs + i] = x[xo + i] + Ts * hs[k3 + i]
-    controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, hs, xs, hs, k4, work, warm, False)
+    # stages 2–4 through one call site of the (inlined) law, which compiles faster than
+    # three: k_{i+1} = g(x_c + h k_i)
+    for stage in range(3):
+        h = Ts if stage == 2 else 0.5 * Ts
+        k_in = k1 + stage * nxc
+        for i in range(nxc):
+            hs[xs + i] = x[xo + i] + h * hs[k_in + i]
+        controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, hs, xs, hs, k_in + nxc, work, warm, False)
     for i in range(nxc):
         x[xo + i] += Ts / 6.0 * (hs[k1 + i] + 2.0 * hs[k2 + i] + 2.0 * hs[k3 + i] + hs[k4 + i])
 
