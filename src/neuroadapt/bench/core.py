@@ -35,9 +35,9 @@ TARGETS = {("mlnn-thesis", "scipy"): 20.0, ("mlnn-thesis", "python-control"): 40
            ("adaptive", "scipy"): 50.0}
 
 FULL = {"horizon": 10.0, "py_steps": 2000, "reps": 5, "batch": 256, "batch_horizon": 1.0,
-        "spectral_horizon": 2.0}
+        "batch_reps": 3, "spectral_horizon": 2.0}
 SHORT = {"horizon": 0.05, "py_steps": 100, "reps": 5, "batch": 16, "batch_horizon": 0.02,
-         "spectral_horizon": 0.05}
+         "batch_reps": 1, "spectral_horizon": 0.05}
 
 
 class Disagreement(RuntimeError):
@@ -226,20 +226,24 @@ def _batch(cfg: dict, log) -> dict:
                  for i in range(B)]
     log(f"  batch: {B} MLNN scenarios × {T:g} s")
     simulate_batch(scenarios[:2])  # compile / load
+    # the batch (medians of `batch_reps`) and single runs of its first scenarios take turns
     singles = []
-    for s in scenarios[:3]:
+    walls = []
+    for r in range(cfg["batch_reps"]):
+        for s in scenarios[:2]:
+            t0 = time.perf_counter()
+            m = simulate(s).metrics
+            singles.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
-        m = simulate(s).metrics
-        singles.append(time.perf_counter() - t0)
-    t0 = time.perf_counter()
-    items = simulate_batch(scenarios)
-    wall = time.perf_counter() - t0
+        items = simulate_batch(scenarios)
+        walls.append(time.perf_counter() - t0)
+    wall = statistics.median(walls)
     same = all(it.metrics == simulate(s).metrics for it, s in zip(items[:3], scenarios[:3]))
     threads = numba.get_num_threads()
     single = statistics.median(singles)
     thr = B * T / wall
-    return {"batch_size": B, "horizon_s": T, "threads": threads, "wall_s": wall,
-            "single_run_s": single, "scenario_seconds_per_s": thr,
+    return {"batch_size": B, "horizon_s": T, "threads": threads, "wall_s": wall, "wall_runs_s": walls,
+            "single_run_s": single, "single_runs_s": singles, "scenario_seconds_per_s": thr,
             "per_core_vs_single": thr / threads / (T / single), "bit_identical_to_single": same,
             "all_ok": all(it.status == "ok" for it in items), "last_metrics_ise": m["ise"]}
 
