@@ -67,8 +67,9 @@ P + 50 + 4·(50 + 2 + 775 + 10 + 264 + 264) ≈ 7 300.  These are the counts
 The bench also measures the spectral norm alone (µs per call on the recorded V̂(t) of
 the thesis run, warm-started as in the kernel, against ``numpy.linalg.norm(·, 2)``), the
 batched kernel (:func:`neuroadapt.simulate_batch`, 256 MLNN scenarios, three times, taking
-turns with single runs of its first two scenarios) against single runs, and (full mode) the wall time of ``neuroadapt run thesis-2link --json`` in a new
-process, cold (empty kernel cache) and warm.
+turns with single runs of its first two scenarios) against single runs, and (full mode)
+the wall time of ``neuroadapt run thesis-2link --json`` in a new process, cold (empty
+kernel cache) and warm.
 """
 
 from __future__ import annotations
