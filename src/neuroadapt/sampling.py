@@ -170,8 +170,26 @@ def n_grid(params: list[Param]) -> int:
     return int(np.prod([len(p.values) for p in params if isinstance(p, Grid)] or [1]))
 
 
-def overrides(base: Scenario, params: list[Param], seed: int, index: int) -> dict[str, Any]:
-    """The field overrides of sample ``index`` (a pure function of seed and index)."""
+def extremes(p: Param, limit: int = 32) -> list[Any]:
+    """The ends of the support of ``p``: ``[low, high]`` of uniform, loguniform and
+    integers; the values of choice and grid (the first ``limit``); none of normal, whose
+    support is unbounded.  :func:`neuroadapt.sweep.plan` checks these up front."""
+    if isinstance(p, (Uniform, LogUniform, Integers)):
+        return [p.low] if p.low == p.high else [p.low, p.high]
+    if isinstance(p, (Choice, Grid)):
+        return list(p.values[:limit])
+    return []
+
+
+def overrides(base: Scenario, params: list[Param], seed: int, index: int,
+              fixed: dict[str, Any] | None = None) -> dict[str, Any]:
+    """The field overrides of sample ``index`` (a pure function of seed and index).
+
+    ``fixed`` maps parameter paths to draws used instead of the random ones (transformed
+    the same way: scaled, repeated over a vector); the other parameters keep their draws
+    of sample ``index``.
+    """
+    fixed = fixed or {}
     rng = np.random.default_rng(np.random.SeedSequence([seed, index]))
     data = base.to_dict()
     sizes = [len(p.values) for p in params if isinstance(p, Grid)]
@@ -189,6 +207,8 @@ def overrides(base: Scenario, params: list[Param], seed: int, index: int) -> dic
             gi += 1
         else:
             v = p.draw(rng, size)
+        if p.path in fixed:
+            v = fixed[p.path]
         v = v.tolist() if isinstance(v, np.ndarray) else (v.item() if isinstance(v, np.generic) else v)
         if p.mode == "scale":
             if is_vec:

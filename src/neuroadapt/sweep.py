@@ -43,13 +43,15 @@ samples then use the scaled gains.  The bisection searches s in ``effort_bracket
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
 import os
+import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Literal
+from typing import Any, Callable, Iterator, Literal
 
 import numpy as np
 from pydantic import Field, TypeAdapter, ValidationError, field_validator, model_validator
@@ -163,6 +165,15 @@ class SweepDef(Config):
         return self
 
 
+def default_out(d: SweepDef) -> Path:
+    """The default output folder ``sweep-NAME``, in the current folder: every run of
+    characters of the name other than ASCII letters, digits, ``.``, ``_`` and ``-``
+    becomes one ``_`` (a name like ``x/../../escaped`` cannot leave the current folder),
+    cut to 100 characters."""
+    safe = re.sub(r"[^A-Za-z0-9._-]+", "_", d.name)[:100]
+    return Path(f"sweep-{safe}")
+
+
 def load(path: str | Path) -> tuple[SweepDef, Path]:
     """Read and validate a sweep file; returns the definition and the file's folder."""
     path = Path(path)
@@ -240,12 +251,25 @@ def _prefix(err: ScenarioError, where: str) -> ScenarioError:
     return ScenarioError(f"{where}: {err}", err.problems)
 
 
-def plan(d: SweepDef, folder: Path | None = None, match: bool = True) -> Plan:
-    """Resolve and check a sweep: base scenarios, parameter paths, every sample's scenario.
+#: Samples whose scenarios :func:`plan` builds and validates up front, per controller;
+#: every other sample is validated in its chunk, before the chunk is simulated.
+UPFRONT_SAMPLES = 64
 
-    Every sample × controller scenario is built and validated here, so that a bad sweep
-    file fails before anything is written.  With ``match_effort`` (and ``match``) the
-    gains are scaled (this simulates the nominal scenarios).
+
+def _invalid(err: ScenarioError, i: int, name: str) -> ScenarioError:
+    return _prefix(err, f"sample {i} (controller {name!r}) is not a valid scenario; narrow the distributions")
+
+
+def plan(d: SweepDef, folder: Path | None = None, match: bool = True) -> Plan:
+    """Resolve and check a sweep: base scenarios, parameter paths, sample scenarios.
+
+    Checked here, before anything is written, for every controller: the first
+    :data:`UPFRONT_SAMPLES` samples, and each parameter at each end of its distribution
+    (:func:`neuroadapt.sampling.extremes`: low and high, the values of a choice or grid;
+    none for a normal) with the other parameters as drawn for sample 0.  The remaining
+    samples are validated by :func:`run_chunk`, in their chunk, before it is simulated:
+    a chunk holding an invalid sample is never written.  With ``match_effort`` (and
+    ``match``) the gains are scaled (this simulates the nominal scenarios).
     """
     bases: dict[str, Scenario] = {}
     for c in d.controllers:
@@ -255,12 +279,19 @@ def plan(d: SweepDef, folder: Path | None = None, match: bool = True) -> Plan:
         except ScenarioError as err:
             raise _prefix(err, f"controller {c.name!r}") from None
     for name, b in bases.items():
-        for i in range(d.samples):
+        for i in range(min(d.samples, UPFRONT_SAMPLES)):
             try:
                 sampling.sample(b, d.params, d.seed, i)
             except ScenarioError as err:
-                raise _prefix(err, f"sample {i} (controller {name!r}) is not a valid scenario; "
-                                   "narrow the distributions") from None
+                raise _invalid(err, i, name) from None
+        for q in d.params:
+            for v in sampling.extremes(q):
+                try:
+                    b.with_overrides(sampling.overrides(b, d.params, d.seed, 0, fixed={q.path: v}))
+                except ScenarioError as err:
+                    raise _prefix(err, f"parameter {q.path!r} at {v!r}, an end of its distribution "
+                                       f"(controller {name!r}), gives an invalid scenario; narrow "
+                                       "the distribution") from None
     digest = _digest(d, bases)
     effort: dict[str, dict] = {}
     if d.match_effort is not None and match:
@@ -307,6 +338,9 @@ def run_chunk(payload: dict, k: int) -> list[dict]:
 
     A pure function of ``payload`` and ``k``: the same rows on any worker, in any order.
     A worker whose kernel sources differ from the driver's refuses (its rows could differ).
+    Every scenario of the chunk is built and validated before any is simulated; an
+    invalid one raises :class:`ScenarioError` naming the sample, the controller and the
+    field.
     """
     if payload["kernels"] != _source_hash():
         raise RuntimeError(f"this worker's neuroadapt kernels ({_source_hash()}) differ from the driver's "
@@ -320,7 +354,10 @@ def run_chunk(payload: dict, k: int) -> list[dict]:
         for c in payload["controllers"]:
             base = bases[c["label"]]
             over = sampling.overrides(base, params, payload["seed"], i)
-            scenarios.append(base.with_overrides(over))
+            try:
+                scenarios.append(base.with_overrides(over))
+            except ScenarioError as err:
+                raise _invalid(err, i, c["label"]) from None
             inputs: dict[str, Any] = {}
             for path, v in over.items():
                 inputs.update(_flat(f"in:{path}", v))
@@ -459,7 +496,13 @@ def write_table(df, path: Path) -> None:
 
 
 # ---- execution ----------------------------------------------------------------------
-def _local(payload: dict, todo: list[int], workers: int, done: Callable[[int, list[dict]], None]) -> None:
+Done = Callable[[int, list[dict]], None]
+
+#: Seconds ``--scheduler tcp://…`` waits for the Dask scheduler before giving up.
+CONNECT_TIMEOUT_S = 5.0
+
+
+def _local(payload: dict, todo: list[int], workers: int, done: Done) -> None:
     if workers <= 1:
         for k in todo:
             done(k, run_chunk(payload, k))
@@ -467,10 +510,13 @@ def _local(payload: dict, todo: list[int], workers: int, done: Callable[[int, li
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    with ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn")) as pool:
+    pool = ProcessPoolExecutor(workers, mp_context=mp.get_context("spawn"))
+    try:
         futs = {pool.submit(run_chunk, payload, k): k for k in todo}
         for f in as_completed(futs):
-            done(futs[f], f.result())
+            done(futs.pop(f), f.result())
+    finally:  # on an error, chunks not started are dropped
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 def parse_scheduler(scheduler: str) -> tuple[str, int | None]:
@@ -485,9 +531,28 @@ def parse_scheduler(scheduler: str) -> tuple[str, int | None]:
     raise ScenarioError(f"--scheduler {scheduler!r}: expected tcp://HOST:PORT or local:N")
 
 
-def _dask(payload: dict, todo: list[int], scheduler: str, workers: int | None, digest: str,
-          done: Callable[[int, list[dict]], None]) -> None:
-    from dask.distributed import Client, LocalCluster, as_completed
+def drain(futures: list, chunks: list[int], done: Done) -> None:
+    """Call ``done(k, rows)`` for each Dask future (of chunk ``chunks[j]`` for
+    ``futures[j]``) as it completes, then drop the future and its rows, so that the
+    cluster forgets a chunk once its part file is written: a worker lost later does not
+    recompute it.  ``futures`` is emptied: this function holds the only references."""
+    from dask.distributed import as_completed
+
+    chunk = {f.key: k for f, k in zip(futures, chunks, strict=True)}
+    pending = as_completed(futures)
+    futures.clear()
+    for f in pending:
+        rows = f.result()
+        done(chunk.pop(f.key), rows)
+        f.release()
+        del f, rows
+
+
+@contextlib.contextmanager
+def _dask(scheduler: str, workers: int | None) -> Iterator[Any]:
+    """A Dask client: of a new LocalCluster on loopback (``local:N``) or of the scheduler at
+    ``tcp://…`` (waiting at most :data:`CONNECT_TIMEOUT_S`); closed on exit."""
+    from dask.distributed import Client, LocalCluster
 
     cluster = None
     kind, n = parse_scheduler(scheduler)
@@ -499,18 +564,20 @@ def _dask(payload: dict, todo: list[int], scheduler: str, workers: int | None, d
         client = Client(cluster)
     else:
         try:
-            client = Client(scheduler, timeout="30s")
+            client = Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
         except (OSError, TimeoutError) as err:
-            raise ScenarioError(f"--scheduler {scheduler!r}: cannot reach the Dask scheduler ({err})") from None
+            raise ScenarioError(f"--scheduler {scheduler!r}: cannot reach the Dask scheduler ({err}); "
+                                "nothing was written") from None
     try:
-        futs = {client.submit(run_chunk, payload, k, key=f"neuroadapt-sweep-{digest}-{k}", retries=3): k
-                for k in todo}
-        for f in as_completed(futs):
-            done(futs[f], f.result())
+        yield client
     finally:
         client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _submit(client, payload: dict, todo: list[int], digest: str) -> list:
+    return [client.submit(run_chunk, payload, k, key=f"neuroadapt-sweep-{digest}-{k}", retries=3) for k in todo]
 
 
 def _progress(completed: int, enabled: bool):
@@ -565,26 +632,30 @@ def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str
         parse_scheduler(scheduler)
     out = Path(out)
     p = plan(d, folder, match=False)
-    p = _open_dir(p, out)
-    (out / PARTS).mkdir(exist_ok=True)
-    for stale in (out / PARTS).glob(".chunk-*.tmp-*"):  # left by a killed run
-        stale.unlink(missing_ok=True)
-    finished = finished_chunks(out, p.n_chunks)
-    todo = [k for k in range(p.n_chunks) if k not in finished]
-    done_samples = sum(len(p.chunk_range(k)) for k in finished)
-    payload = p.payload()
-    with _progress(done_samples, progress) as bar:
-        task = bar.add_task("sweep", total=d.samples, completed=done_samples)
+    # the scheduler is reached before the folder is made: an unreachable one leaves nothing
+    resume = (out / MANIFEST).exists()
+    all_done = resume and len(finished_chunks(out, p.n_chunks)) == p.n_chunks
+    dask = _dask(scheduler, workers) if scheduler is not None and not all_done else contextlib.nullcontext()
+    with dask as client:
+        p = _open_dir(p, out)
+        (out / PARTS).mkdir(exist_ok=True)
+        for stale in (out / PARTS).glob(".chunk-*.tmp-*"):  # left by a killed run
+            stale.unlink(missing_ok=True)
+        finished = finished_chunks(out, p.n_chunks)
+        todo = [k for k in range(p.n_chunks) if k not in finished]
+        done_samples = sum(len(p.chunk_range(k)) for k in finished)
+        payload = p.payload()
+        with _progress(done_samples, progress) as bar:
+            task = bar.add_task("sweep", total=d.samples, completed=done_samples)
 
-        def done(k: int, rows: list[dict]) -> None:
-            write_part(out, k, rows)
-            bar.advance(task, len(p.chunk_range(k)))
+            def done(k: int, rows: list[dict]) -> None:
+                write_part(out, k, rows)
+                bar.advance(task, len(p.chunk_range(k)))
 
-        if todo:
-            if scheduler is None:
+            if todo and client is None:
                 _local(payload, todo, workers or 1, done)
-            else:
-                _dask(payload, todo, scheduler, workers, p.digest, done)
+            elif todo:
+                drain(_submit(client, payload, todo, p.digest), todo, done)
     df = assemble_table(p, out)
     write_table(df, out / SAMPLES)
     if report:

@@ -46,7 +46,7 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
 
     with handle_errors():
         d, folder = sw.load(sweep_file)
-        out = out if out is not None else Path(f"sweep-{d.name}")
+        out = out if out is not None else sw.default_out(d)
         sw.run(d, out, folder=folder, scheduler=scheduler, workers=workers, progress=progress)
         import pandas as pd
 
