@@ -123,3 +123,161 @@ def test_killed_dask_worker_is_survived(reference, tmp_path):
         assert not errors, errors
         assert at_kill < DEF["samples"], "the sweep finished before the worker could be killed"
     assert sha(out / "samples.parquet") == sha(reference / "samples.parquet")
+
+
+# ---- bounded validation up front, the rest in its chunk --------------------------------
+#: A cheap sweep (one controller, 0.05 s) for the checks below.
+TINY = {"name": "tiny", "samples": 4, "seed": 0, "chunk_size": 1, "controllers": ["adaptive"],
+        "base": {"preset": "thesis-2link", "overrides": {"simulation.horizon": 0.05}}, "params": []}
+D_PLUS = "actuator.deadzone.d_plus"
+
+
+def _write_def(tmp_path, data, name="s.toml"):
+    import tomli_w
+
+    f = tmp_path / name
+    f.write_text(tomli_w.dumps(data))
+    return f
+
+
+def test_plan_of_a_million_samples_checks_a_bounded_subset():
+    d = sweep.from_dict({**TINY, "samples": 1_000_000, "controllers": ["pid", "adaptive"],
+                         "params": [{"path": D_PLUS, "kind": "uniform", "low": 0.25, "high": 0.45},
+                                    {"path": "plant.p3", "kind": "normal", "mean": 1.0, "std": 0.01,
+                                     "mode": "scale"}]})
+    t = time.perf_counter()
+    p = sweep.plan(d)
+    # every sample would take ~2 h here (a few ms each); the bounded subset is 64 + 2 per controller
+    assert time.perf_counter() - t < 20
+    assert p.n_chunks == 1_000_000 // TINY["chunk_size"]
+
+
+def test_an_end_of_a_distribution_that_is_invalid_is_refused_up_front(tmp_path):
+    # d_plus = 0.05 is invalid (d_plus minus its amplitude 0.05 must stay > 0); a uniform
+    # draw within 1e-12 of it has probability ~2e-12, so only the check of the low end finds it
+    data = {**TINY, "params": [{"path": D_PLUS, "kind": "uniform", "low": 0.05, "high": 0.45}]}
+    with pytest.raises(na.ScenarioError) as err:
+        sweep.plan(sweep.from_dict(data))
+    msg = str(err.value)
+    assert f"parameter '{D_PLUS}' at 0.05, an end of its distribution" in msg
+    assert "field 'actuator.deadzone'" in msg and "must stay > 0" in msg
+
+
+def _first_invalid(mean: float, std: float, seed: int) -> int:
+    """First sample index whose d_plus ~ N(mean, std) (drawn from SeedSequence([seed, i]),
+    independently of neuroadapt.sampling) gives an invalid scenario."""
+    import numpy as np
+
+    base = na.preset("thesis-2link", controller="adaptive")
+    for i in range(10_000):
+        v = float(np.random.default_rng(np.random.SeedSequence([seed, i])).normal(mean, std))
+        try:
+            base.with_overrides({D_PLUS: v})
+        except na.ScenarioError:
+            return i
+    raise AssertionError("no invalid draw")
+
+
+def test_invalid_sample_after_the_checked_ones_stops_the_sweep_in_its_chunk(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from neuroadapt.cli import app
+
+    # d_plus ~ N(0.35, 0.11): invalid below 0.05 (d_plus minus its amplitude must stay > 0),
+    # about 1 draw in 300; a seed whose first invalid sample lies after the checked 64
+    mean, std = 0.35, 0.11
+    seed = next(s for s in range(100) if 64 < _first_invalid(mean, std, s) < 400)
+    bad = _first_invalid(mean, std, seed)
+    cs = 16
+    data = {**TINY, "seed": seed, "samples": bad + 40, "chunk_size": cs,
+            "params": [{"path": D_PLUS, "kind": "normal", "mean": mean, "std": std}]}
+    sweep.plan(sweep.from_dict(data))  # the subset checked up front is valid
+    f = _write_def(tmp_path, data)
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["sweep", str(f), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 2, r.output
+    text = " ".join(r.output.split())
+    assert f"sample {bad} (controller 'adaptive') is not a valid scenario" in text
+    assert f"field '{actuator_deadzone()}'" in text
+    assert "Traceback" not in r.output
+    # the chunks before the bad one are kept (resumable), the bad chunk and the table are not
+    written = sorted(int(p.stem.split("-")[1]) for p in (out / "parts").glob("chunk-*.parquet"))
+    assert written == list(range(bad // cs))
+    assert not (out / "samples.parquet").exists()
+    assert not list((out / "parts").glob(".*"))
+
+
+def actuator_deadzone() -> str:
+    return "actuator.deadzone"  # d_plus - |amplitude| > 0 is a rule of the deadzone section
+
+
+# ---- Dask: futures dropped once written; an unreachable scheduler ------------------------
+def test_each_dask_future_is_dropped_once_its_part_is_written(tmp_path):
+    """While chunk k is written, the scheduler has forgotten every chunk written before
+    it (the driver holds no future of a saved chunk: a lost worker cannot recompute it)."""
+    from dask.distributed import Client, LocalCluster
+
+    data = {**TINY, "samples": 6, "params": [{"path": D_PLUS, "kind": "uniform", "low": 0.3, "high": 0.4}]}
+    p = sweep.plan(sweep.from_dict(data))
+    key = f"neuroadapt-sweep-{p.digest}-{{}}".format
+    written: list[int] = []
+    held: list[list[int]] = []
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        tasks = cluster.scheduler.tasks
+
+        def done(k, rows):
+            assert [r["sample"] for r in rows] == [k]
+            end = time.monotonic() + 10
+            while any(key(j) in tasks for j in written) and time.monotonic() < end:
+                time.sleep(0.01)
+            held.append([j for j in written if key(j) in tasks])
+            written.append(k)
+
+        with Client(cluster) as client:
+            sweep.drain(sweep._submit(client, p.payload(), list(range(6)), p.digest), list(range(6)), done)
+    assert sorted(written) == list(range(6))
+    assert held == [[]] * 6
+
+
+def test_unreachable_scheduler_exits_2_fast_and_leaves_nothing(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from neuroadapt.cli import app
+
+    f = _write_def(tmp_path, TINY)
+    monkeypatch.chdir(tmp_path)
+    t = time.perf_counter()
+    r = CliRunner().invoke(app, ["sweep", str(f), "--scheduler", "tcp://127.0.0.1:1", "--no-progress"])
+    elapsed = time.perf_counter() - t
+    assert r.exit_code == 2, r.output
+    text = " ".join(r.output.split())
+    assert "--scheduler 'tcp://127.0.0.1:1': cannot reach the Dask scheduler" in text
+    assert "Traceback" not in r.output
+    assert elapsed < sweep.CONNECT_TIMEOUT_S + 10
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+# ---- the default output folder stays in the current folder ---------------------------
+@pytest.mark.parametrize("name,folder", [("x/../../../escaped", "sweep-x_.._.._.._escaped"),
+                                         ("..", "sweep-.."), ("a\\b", "sweep-a_b"),
+                                         ("\x1b[2J deadzone", "sweep-_2J_deadzone"), ("ok-1.2_x", "sweep-ok-1.2_x")])
+def test_default_out_is_one_safe_path_component(name, folder):
+    out = sweep.default_out(sweep.from_dict({**TINY, "name": name}))
+    assert str(out) == folder and len(out.parts) == 1 and out.name not in (".", "..")
+
+
+def test_sweep_named_to_escape_writes_inside_the_current_folder(tmp_path, monkeypatch):
+    from typer.testing import CliRunner
+
+    from neuroadapt.cli import app
+
+    f = _write_def(tmp_path, {**TINY, "samples": 1, "name": "x/../../../escaped"})
+    here = tmp_path / "a" / "b" / "c"
+    here.mkdir(parents=True)
+    monkeypatch.chdir(here)
+    r = CliRunner().invoke(app, ["sweep", str(f), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert [p.name for p in here.iterdir()] == ["sweep-x_.._.._.._escaped"]
+    assert (here / "sweep-x_.._.._.._escaped" / "samples.parquet").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "s.toml"]
+    assert not list(tmp_path.parent.glob("escaped*")) and not list(tmp_path.glob("escaped*"))
