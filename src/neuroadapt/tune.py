@@ -41,7 +41,7 @@ FAILURE = "failure"
 
 __all__ = ["EFFORTS", "ERRORS", "FAILURE", "Infeasible", "SearchParam", "TuneFileError", "TuneSpec", "Tuning",
            "aggregate", "apply", "best", "cost", "default_storage", "evaluate", "from_dict", "load",
-           "optimize", "recover_interrupted", "sample_set", "slack", "start_values", "storage_url",
+           "optimize", "recover_interrupted", "redact", "sample_set", "slack", "start_values", "storage_url",
            "summary", "violation"]
 
 
@@ -172,13 +172,76 @@ def default_storage(out: Path) -> str:
     return f"sqlite:///{Path(out).resolve() / 'study.db'}"
 
 
+def _parse(url: str):
+    """The SQLAlchemy URL of a storage string; credentials end at the last ``@`` before
+    the query (``?``), so a password may hold ``@``, ``:`` and ``/`` as typed
+    (``postgresql://user:p@ss@host/db``; SQLAlchemy alone would cut it at the first
+    ``@``).  Percent-escapes (``%40``) are decoded as SQLAlchemy does."""
+    from urllib.parse import unquote
+
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.exc import ArgumentError
+
+    scheme, sep, rest = url.partition("://")
+    main, q, query = rest.partition("?")
+    cred, at, host = main.rpartition("@")
+    try:
+        if not (sep and at and not rest.startswith("/")):
+            return make_url(url)
+        user, colon, password = cred.partition(":")
+        return make_url(f"{scheme}://{host}{q}{query}").set(username=unquote(user),
+                                                             password=unquote(password) if colon else None)
+    except ArgumentError:
+        raise TuneFileError(f"--storage {scheme + '://…' if sep else '…'}: not a database URL (expected "
+                            "e.g. postgresql://user:password@host:5432/db or sqlite:///study.db)") from None
+
+
+def _secret(key: str) -> bool:
+    return "password" in key.lower()
+
+
 def storage_url(url: str) -> str:
     """The SQLAlchemy URL for ``url``: a bare ``postgresql://`` gets the psycopg2 driver
-    (SQLAlchemy ≥ 2.1 would otherwise pick psycopg 3, which is not a dependency)."""
-    for bare in ("postgresql://", "postgres://"):
-        if url.startswith(bare):
-            return "postgresql+psycopg2://" + url[len(bare):]
-    return url
+    (SQLAlchemy ≥ 2.1 would otherwise pick psycopg 3, which is not a dependency), and
+    credentials are percent-escaped (a password may hold ``@``, see :func:`redact`)."""
+    u = _parse(url)
+    if u.drivername in ("postgresql", "postgres"):
+        u = u.set(drivername="postgresql+psycopg2")
+    elif u.username is None:
+        return url  # as given (e.g. a SQLite path)
+    return u.render_as_string(hide_password=False)
+
+
+def redact(url: str) -> str:
+    """``url`` as it may be shown: its password, and the value of every query parameter
+    whose name holds ``password`` (``?password=…``, ``sslpassword``), as ``***``."""
+    try:
+        u = _parse(url)
+    except TuneFileError:
+        scheme, sep, _ = url.partition("://")
+        return f"{scheme}://***" if sep else "***"
+    hidden = {k: "***" for k in u.query if _secret(k)}
+    if u.password is None and not hidden:
+        return url  # nothing secret: as given
+    return u.update_query_dict(hidden).render_as_string(hide_password=True).replace("=%2A%2A%2A", "=***")
+
+
+def mask(text: str, url: str) -> str:
+    """``text`` (e.g. a driver's error message) with the secrets of ``url`` hidden: the
+    URL itself, in any of its forms, shown by :func:`redact`, and the password and
+    secret query values, wherever they appear, as ``***``."""
+    shown = redact(url)
+    text = text.replace(url, shown)
+    try:
+        u = _parse(url)
+        text = text.replace(storage_url(url), shown)
+    except TuneFileError:
+        return text
+    secrets = [u.password or ""] + [v for k, vs in u.query.items() if _secret(k)
+                                    for v in ([vs] if isinstance(vs, str) else vs)]
+    for raw in sorted({x for x in secrets if x}, key=len, reverse=True):
+        text = text.replace(raw, "***")
+    return text
 
 
 def _is_sqlite(url: str) -> bool:
@@ -196,32 +259,55 @@ def open_study(t: Tuning, storage: str, study_name: str | None = None):
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.ERROR)  # failures are reported as trial attributes
-    try:
-        with warnings.catch_warnings():  # the heartbeat arguments are marked experimental
-            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            store = optuna.storages.RDBStorage(storage_url(storage), heartbeat_interval=10, grace_period=60,
-                                               engine_kwargs=_engine_kwargs(storage))
-    except Exception as err:  # bad URL, unreachable server, missing driver
-        raise TuneFileError(f"--storage {_redact(storage)!r}: cannot open the study storage: "
-                            f"{type(err).__name__}: {str(err).splitlines()[0] if str(err) else ''}") from None
     name = study_name or t.study_name
-    study = optuna.create_study(storage=store, study_name=name, direction="minimize", load_if_exists=True)
-    return study
+    for attempt in range(OPEN_ATTEMPTS):
+        try:
+            with warnings.catch_warnings():  # the heartbeat arguments are marked experimental
+                warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+                store = optuna.storages.RDBStorage(storage_url(storage), heartbeat_interval=10, grace_period=60,
+                                                   engine_kwargs=_engine_kwargs(storage))
+            return optuna.create_study(storage=store, study_name=name, direction="minimize", load_if_exists=True)
+        except TuneFileError:
+            raise
+        except Exception as err:  # bad URL, unreachable server, missing driver, a race
+            if attempt + 1 < OPEN_ATTEMPTS and _racing(err):
+                time.sleep(0.05 * 2 ** attempt)
+                continue
+            raise storage_error(err, storage, "cannot open the study storage") from None
+
+
+#: Attempts to open a storage while another process creates the same one (its tables,
+#: version row or study): the loser of such a race gets an integrity error and retries.
+OPEN_ATTEMPTS = 8
+
+
+def _racing(err: BaseException) -> bool:
+    """Whether ``err`` (or its cause) is what a concurrent creation of the same storage
+    or study raises: an integrity error (a row another process inserted first),
+    ``DuplicatedStudyError``, or a table or row that "already exists" / a locked SQLite file."""
+    import optuna
+    import sqlalchemy.exc
+
+    while err is not None:
+        if isinstance(err, (sqlalchemy.exc.IntegrityError, optuna.exceptions.DuplicatedStudyError)):
+            return True
+        if isinstance(err, sqlalchemy.exc.DBAPIError) and any(
+                s in str(err) for s in ("already exists", "database is locked")):
+            return True
+        err = err.__cause__ or err.__context__
+    return False
+
+
+def storage_error(err: BaseException, storage: str, what: str) -> TuneFileError:
+    """A :class:`TuneFileError` for a storage failure, with no secret of the URL in it."""
+    first = str(err).splitlines()[0] if str(err) else ""
+    return TuneFileError(mask(f"--storage {redact(storage)!r}: {what}: {type(err).__name__}: {first}", storage))
 
 
 def _engine_kwargs(url: str) -> dict:
     if _is_sqlite(url):
         return {"connect_args": {"timeout": 60}}
     return {"pool_pre_ping": True}
-
-
-def _redact(url: str) -> str:
-    head, sep, tail = url.partition("@")
-    if not sep or "://" not in head:
-        return url
-    scheme, _, cred = head.partition("://")
-    user = cred.split(":", 1)[0]
-    return f"{scheme}://{user}:***@{tail}"
 
 
 def worker_id() -> str:
@@ -342,8 +428,18 @@ def optimize(t: Tuning, storage: str, n_trials: int | None = None, study_name: s
     processes may run this on one shared storage.  Returns the study.
     """
     import optuna
+    import sqlalchemy.exc
 
     study = open_study(t, storage, study_name)
+    try:
+        return _optimize(t, study, storage, n_trials, on_trial)
+    except (sqlalchemy.exc.SQLAlchemyError, optuna.exceptions.StorageInternalError) as err:
+        raise storage_error(err, storage, "the study storage failed") from None
+
+
+def _optimize(t: Tuning, study, storage: str, n_trials: int | None, on_trial):
+    import optuna
+
     recover_interrupted(study)
     wid = worker_id()
     study.sampler = _tagging(make_sampler(t, study, storage), wid)

@@ -212,11 +212,26 @@ def from_dict(data: dict, source: str = "(dict)", root: Path | None = None, name
     base = _base_scenario(spec.base, source, root)
     params = _search_space(spec, base, source)
     if spec.monte_carlo is not None:
-        try:
-            sampling.check(base, list(spec.monte_carlo.param))
-        except ScenarioError as err:
-            raise TuneFileError(f"invalid tune file {source}: monte_carlo.param: {err}") from None
+        _check_draws(spec.monte_carlo, base, source)
     return Tuning(spec, base, params, name, source)
+
+
+def _check_draws(mc: MonteCarlo, base: Scenario, source: str) -> None:
+    """Every scenario of the Monte Carlo tuning and held-out sets around the base must be
+    valid: a bad draw is refused here, before any trial (and before any file is made)."""
+    params = list(mc.param)
+    try:
+        sampling.check(base, params)
+    except ScenarioError as err:
+        raise TuneFileError(f"invalid tune file {source}: monte_carlo.param: {err}") from None
+    for which, seed, n in (("tuning", mc.seed, mc.samples), ("held-out", mc.holdout_seed, mc.holdout_samples)):
+        for i in range(n):
+            try:
+                sampling.sample(base, params, seed, i)
+            except ScenarioError as err:
+                raise TuneFileError(f"invalid tune file {source}: monte_carlo.param: sample {i} of the "
+                                    f"{which} set (seed {seed}) is not a valid scenario; narrow the "
+                                    f"distributions: {err}") from None
 
 
 def load(path: str | Path) -> Tuning:
