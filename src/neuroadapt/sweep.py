@@ -32,7 +32,10 @@ Work is cut into chunks of ``chunk_size`` samples (all controllers of a sample i
 same chunk).  Each finished chunk is written at once to ``DIR/parts/`` as a Parquet
 file (temporary name, then an atomic rename), so a killed driver loses at most the
 chunks in flight; ``DIR/sweep.json`` holds the definition, its hash and the resolved
-base scenarios, and a rerun on the same ``DIR`` skips the finished chunks.
+base scenarios, and a rerun on the same ``DIR`` skips the finished chunks.  A bounded
+subset of the sample scenarios is validated before anything is written (:func:`plan`), the
+others in their chunk before it is simulated (:func:`run_chunk`): a chunk holding an invalid
+sample is never written, and the sweep stops naming the sample and the field.
 
 Fair comparison.  With ``match_effort = T`` each controller's feedback gains are first
 scaled by one factor s (:func:`neuroadapt.effort.match_effort`, bisection on log s)
