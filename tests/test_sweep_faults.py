@@ -1,6 +1,11 @@
 """Sweeps under faults and on Dask: a Dask LocalCluster (2 and 1 workers) gives the same
 table as the local default; a driver killed with SIGKILL resumes to the same bytes; a Dask
-worker killed mid-sweep is survived with the same table.
+worker killed mid-sweep is survived with the same table.  Then hostile sweeps: a million
+samples are planned in seconds (a bounded subset is validated up front), an invalid end of a
+distribution is refused up front, an invalid later sample stops the sweep in its chunk (local
+and on Dask) with the finished chunks kept, each Dask future is dropped once its part is
+written, an unreachable scheduler leaves nothing, and a sweep name cannot lead the default
+output folder out of the current folder.
 
 The chunks here take a few tenths of a second each (1 s at dt = 1e-4, the MLNN among the
 controllers), so that the kills land in the middle of a sweep.
@@ -178,7 +183,7 @@ def _first_invalid(mean: float, std: float, seed: int) -> int:
     raise AssertionError("no invalid draw")
 
 
-def test_invalid_sample_after_the_checked_ones_stops_the_sweep_in_its_chunk(tmp_path, monkeypatch):
+def test_invalid_sample_after_the_checked_ones_stops_the_sweep_in_its_chunk(tmp_path):
     from typer.testing import CliRunner
 
     from neuroadapt.cli import app
@@ -198,7 +203,7 @@ def test_invalid_sample_after_the_checked_ones_stops_the_sweep_in_its_chunk(tmp_
     assert r.exit_code == 2, r.output
     text = " ".join(r.output.split())
     assert f"sample {bad} (controller 'adaptive') is not a valid scenario" in text
-    assert f"field '{actuator_deadzone()}'" in text
+    assert "field 'actuator.deadzone'" in text  # d_plus - |amplitude| > 0: a rule of that section
     assert "Traceback" not in r.output
     # the chunks before the bad one are kept (resumable), the bad chunk and the table are not
     written = sorted(int(p.stem.split("-")[1]) for p in (out / "parts").glob("chunk-*.parquet"))
@@ -207,8 +212,21 @@ def test_invalid_sample_after_the_checked_ones_stops_the_sweep_in_its_chunk(tmp_
     assert not list((out / "parts").glob(".*"))
 
 
-def actuator_deadzone() -> str:
-    return "actuator.deadzone"  # d_plus - |amplitude| > 0 is a rule of the deadzone section
+def test_invalid_sample_on_dask_stops_the_sweep_naming_it(tmp_path):
+    from dask.distributed import LocalCluster
+
+    mean, std = 0.35, 0.11
+    seed = next(s for s in range(100) if 64 < _first_invalid(mean, std, s) < 400)
+    bad = _first_invalid(mean, std, seed)
+    cs = 64
+    d = sweep.from_dict({**TINY, "seed": seed, "samples": bad + 1, "chunk_size": cs,
+                         "params": [{"path": D_PLUS, "kind": "normal", "mean": mean, "std": std}]})
+    out = tmp_path / "out"
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        with pytest.raises(na.ScenarioError, match=rf"sample {bad} \(controller 'adaptive'\) is not a valid"):
+            sweep.run(d, out, scheduler=cluster.scheduler_address, progress=False, report=False)
+    assert not sweep.part_path(out, bad // cs).exists() and not (out / "samples.parquet").exists()
 
 
 # ---- Dask: futures dropped once written; an unreachable scheduler ------------------------
