@@ -7,6 +7,7 @@ adaptive solvers on the very same compiled right-hand side, as an independent ch
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -14,7 +15,7 @@ import numpy as np
 
 from . import metrics as _metrics
 from ._kernels import loop as _l
-from .errors import SimulationDiverged
+from .errors import ScenarioError, SimulationDiverged
 from .scenario import Scenario
 from .sensors import pack_hardware
 
@@ -163,6 +164,74 @@ def _diverged(a: Assembled, t: float, x: np.ndarray, bound: float) -> Simulation
     return SimulationDiverged(t, state, bound)
 
 
+#: A run is refused if its arrays would take more than this fraction of the memory
+#: available when it starts (:func:`check_memory`).
+MEMORY_FRACTION = 0.5
+
+
+def recording_nbytes(s: Scenario, a: Assembled | None = None) -> int:
+    r"""Bytes of the time series :func:`simulate` records for ``s``, before it allocates them.
+
+    With :math:`N_{rec} = \lfloor N / \text{stride} \rfloor + 1` recorded samples
+    (:math:`N` = ``simulation.n_steps``), :math:`n_x` states (joints and controller
+    states), :math:`n` joints and the 12 recorded signals per joint (``q_des`` … ``d_minus``)::
+
+        bytes = 8 · N_rec · (n_x + 12 n + 2)          (rk4: states, signals, t, ‖θ̂ − θ‖)
+        bytes = 8 · N_rec · (2 n_x + 12 n + 2)        (solve_ivp: its solution and our copy)
+
+    Without ``a`` (the scenario not yet assembled, no kernel called) :math:`n_x` is taken
+    as :math:`2n`, the plant's states alone: a lower bound, known at once.
+    """
+    sim = s.simulation
+    n = s.plant.n
+    n_rec = sim.n_steps // sim.stride + 1
+    states = (2 * n if a is None else a.x0.size) * (2 if sim.method == "solve_ivp" else 1)
+    return 8 * n_rec * (states + _l.N_AUX * n + 2)
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation now (psutil: free plus reclaimable)."""
+    import psutil
+
+    return int(psutil.virtual_memory().available)
+
+
+def check_memory(nbytes: int, what: str, fix: str) -> None:
+    """Refuse (:class:`~neuroadapt.ScenarioError`) an allocation of ``nbytes`` larger than
+    :data:`MEMORY_FRACTION` of :func:`available_memory`; ``what`` says what needs it and
+    ``fix`` which fields to change."""
+    avail = available_memory()
+    if nbytes <= MEMORY_FRACTION * avail:
+        return
+    gib = 2.0 ** 30
+    raise ScenarioError(f"{what} needs {nbytes / gib:.3g} GiB, more than {MEMORY_FRACTION:.0%} of the memory "
+                        f"available now ({avail / gib:.3g} GiB); {fix}")
+
+
+def _check_recording(scenarios: list[tuple[Scenario, Assembled | None]]) -> None:
+    """:func:`check_memory` for the recordings of these runs, all held at once (a run not
+    yet assembled by its lower bound, see :func:`recording_nbytes`)."""
+    nbytes = sum(recording_nbytes(s, a) for s, a in scenarios)
+    s = scenarios[0][0]
+    sim = s.simulation
+    n_rec = sim.n_steps // sim.stride + 1
+    fits = max(2, math.ceil(sim.stride * nbytes / (MEMORY_FRACTION * available_memory())))
+    what = (f"the recording of {'this run' if len(scenarios) == 1 else f'these {len(scenarios)} runs'} "
+            f"({n_rec:,} samples: simulation.horizon = {sim.horizon:g} s / simulation.dt = {sim.dt:g} s"
+            f"{f' / simulation.stride = {sim.stride}' if sim.stride > 1 else ''})")
+    check_memory(nbytes, what, f"shorten simulation.horizon, record every k-th step only with "
+                               f"simulation.stride = k (k ≥ {fits} fits; metrics still use every step), "
+                               "or run it through simulate_batch or a sweep (metrics only, no time series)")
+
+
+def check_recordings(scenarios: list[Scenario]) -> None:
+    """Refuse (:class:`~neuroadapt.ScenarioError`) runs whose recordings, all kept in
+    memory together, would not fit (:func:`recording_nbytes`, :func:`check_memory`),
+    before anything is simulated."""
+    _check_recording([(s, None) for s in scenarios])  # at once, before any kernel is loaded
+    _check_recording([(s, assemble(s)) for s in scenarios])
+
+
 def _rk4(s: Scenario, a: Assembled):
     sim = s.simulation
     N = sim.n_steps
@@ -222,8 +291,13 @@ def simulate(scenario: Scenario) -> Result:
     SimulationDiverged
         If a state becomes non-finite or exceeds ``simulation.divergence_bound``; the
         error carries the time and the state.
+    ScenarioError
+        If the recording would take more than half of the memory available
+        (:func:`recording_nbytes`, :data:`MEMORY_FRACTION`), before it is allocated.
     """
+    _check_recording([(scenario, None)])  # at once, before any kernel is loaded
     a = assemble(scenario)
+    _check_recording([(scenario, a)])
     start = time.perf_counter()
     run = _rk4 if scenario.simulation.method == "rk4" else _solve_ivp
     t, X, aux, m = run(scenario, a)
@@ -277,6 +351,10 @@ def _run_group(group: list[tuple[Scenario, Assembled]]) -> list[BatchItem]:
     """One compiled, parallel call for scenarios of one structure."""
     a0 = group[0][1]
     B = len(group)
+    widths = sum(max(getattr(a, k).size for _, a in group) for k in ("pp", "ap", "rp", "cp", "sp", "hs"))
+    check_memory(8 * B * (widths + 2 * a0.x0.size + _l.N_ACC * a0.n),
+                 f"a batch of {B} scenarios ({a0.x0.size} states, packed parameters of up to {widths} numbers each)",
+                 "run fewer scenarios at a time (a smaller sweep chunk_size)")
     X0 = np.ascontiguousarray(np.stack([a.x0 for _, a in group]))
     dt = np.array([s.simulation.dt for s, _ in group])
     n_steps = np.array([s.simulation.n_steps for s, _ in group], dtype=np.int64)
@@ -308,6 +386,10 @@ def simulate_batch(scenarios: list[Scenario]) -> list[BatchItem]:
     the items come back in input order.  ``solve_ivp`` scenarios run one by one.
 
     A diverging scenario is reported in its own item; the others are unaffected.
+    A batch records no time series, so its memory does not grow with the horizon; a
+    group whose packed arrays would not fit in memory (:func:`check_memory`) is refused
+    with a :class:`~neuroadapt.ScenarioError` before they are allocated, and so is a
+    ``solve_ivp`` scenario whose recording would not fit (:func:`simulate`).
     Each item is bit-identical to :func:`simulate` of that scenario alone: every
     scenario runs through the same compiled :func:`~neuroadapt._kernels.loop.integrate`.
     """

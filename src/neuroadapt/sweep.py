@@ -54,7 +54,7 @@ from typing import Any, Callable, Literal
 import numpy as np
 from pydantic import Field, TypeAdapter, ValidationError, field_validator, model_validator
 
-from . import __version__, sampling
+from . import __version__, _outdir, sampling
 from ._config import Config
 from ._kernels import _source_hash
 from .controllers import KINDS
@@ -365,8 +365,10 @@ def _manifest(p: Plan) -> dict:
 
 def _open_dir(p: Plan, out: Path) -> Plan:
     """Create ``out`` for ``p``, or check that it holds the same sweep (then reuse its
-    resolved bases, so effort matching is not repeated)."""
+    resolved bases, so effort matching is not repeated).  A folder that is neither new,
+    empty nor a sweep folder is refused (:func:`neuroadapt._outdir.check_resume`)."""
     mf = out / MANIFEST
+    _outdir.check_resume(out, "sweep", own=lambda f: (f / MANIFEST).is_file())
     if mf.exists():
         old = json.loads(mf.read_text())
         if old.get("digest") != p.digest:
@@ -376,14 +378,14 @@ def _open_dir(p: Plan, out: Path) -> Plan:
                 + "); give another --out or remove that folder")
         bases = {k: Scenario.from_dict(old["bases"][k]) for k in p.labels}
         return Plan(p.definition, bases, old.get("effort", {}), p.digest)
-    if out.exists() and any(out.iterdir()):
+    if out.exists() and any(f.name != _outdir.MARKER for f in out.iterdir()):
         raise ScenarioError(f"{out} exists, is not empty and holds no sweep ({MANIFEST} missing); "
                             "give another --out")
     if p.definition.match_effort is not None and not p.effort:
         bases, effort = _match(p.definition, p.bases)
         p = Plan(p.definition, bases, effort, p.digest)
     # the manifest first: a driver killed here leaves an empty folder or a resumable one
-    out.mkdir(parents=True, exist_ok=True)
+    _outdir.create(out, "sweep")
     _atomic_write(mf, lambda f: f.write_text(json.dumps(_manifest(p), indent=1, sort_keys=True)))
     (out / PARTS).mkdir(exist_ok=True)
     return p
@@ -567,8 +569,7 @@ def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str
     p = plan(d, folder, match=False)
     p = _open_dir(p, out)
     (out / PARTS).mkdir(exist_ok=True)
-    for stale in (out / PARTS).glob(".chunk-*.tmp-*"):  # left by a killed run
-        stale.unlink(missing_ok=True)
+    _outdir.remove_stale(out / PARTS)  # part files a killed run was writing
     finished = finished_chunks(out, p.n_chunks)
     todo = [k for k in range(p.n_chunks) if k not in finished]
     done_samples = sum(len(p.chunk_range(k)) for k in finished)

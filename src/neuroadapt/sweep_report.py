@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._outdir import remove_stale
+
 #: Metrics summarised (those present in the table).
 SUMMARY_METRICS = ("ise", "iae", "itae", "raw_ise", "raw_itae", "rms_e", "max_e", "rms_tau", "max_tau",
                    "int_tau2", "tv_u", "rms_est_error")
@@ -243,6 +245,7 @@ def write_outputs(plan, df, out: Path) -> dict[str, Path]:
     _write_text(paths["summary.csv"], summ.to_csv(index=False, float_format="%.10g"))
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
+    remove_stale(figdir)  # figures a killed run was writing
     target = plan.definition.match_effort if plan.effort else None
     figures = {}
     for name, fig in (("box_ise_itae.png", fig_box(df, labels)), ("ise_vs_fields.png", fig_vs_fields(df, labels)),

@@ -19,7 +19,8 @@ reference counting.
 numba keys a cached function on its own source file only, not on the files of the
 functions it calls.  To make a change anywhere in this package invalidate every
 cached kernel, the cache lives in a folder named after a hash of all kernel sources
-and of the numba version; this module sets it before any kernel is decorated.
+and of the numba version; this module sets it before any kernel is decorated, and creates
+it private (mode 0700, see :func:`_private_cache` and docs/security.md).
 """
 
 from __future__ import annotations
@@ -50,4 +51,48 @@ def cache_dir() -> Path:
     return Path(root) / f"kernels-{_source_hash()}"
 
 
-numba.config.CACHE_DIR = str(cache_dir())
+def _unsafe(path: Path) -> str | None:
+    """Why another user could change the files in ``path`` (None if nobody but us can)."""
+    st = path.stat()
+    if hasattr(os, "getuid") and st.st_uid != os.getuid():
+        return f"it belongs to another user (uid {st.st_uid})"
+    if st.st_mode & 0o022:
+        return f"it is writable by group or others (mode {st.st_mode & 0o777:o})"
+    return None
+
+
+def _private_cache() -> str:
+    """The folder numba caches into: :func:`cache_dir`, created with mode 0700.
+
+    numba's cache files are pickles, loaded (executed) by every later process: whoever
+    can write them runs code as the user.  The folder and its parent are therefore
+    created 0700.  If either exists and another user could write into it (writable by
+    group or others, or owned by someone else), it is not used: a warning names it and
+    the kernels are cached for this process only, in a private temporary folder removed
+    at exit.
+    """
+    import atexit
+    import shutil
+    import tempfile
+    import warnings
+
+    path = cache_dir()
+    try:
+        path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+        path.mkdir(mode=0o700, exist_ok=True)
+        where = path.parent if _unsafe(path.parent) else path
+        reason = _unsafe(where)
+    except OSError as err:
+        reason, where = f"it cannot be created ({err.strerror or err})", path
+    if reason is None:
+        return str(path)
+    tmp = tempfile.mkdtemp(prefix="neuroadapt-kernels-")
+    atexit.register(shutil.rmtree, tmp, ignore_errors=True)
+    warnings.warn(f"neuroadapt: not using the kernel cache {where}: {reason}; its files are pickles that "
+                  "every run loads, so only you may write there (chmod go-w it, or set NEUROADAPT_CACHE_DIR "
+                  "to a folder of your own). Kernels are compiled for this process only.",
+                  RuntimeWarning, stacklevel=2)
+    return tmp
+
+
+numba.config.CACHE_DIR = _private_cache()

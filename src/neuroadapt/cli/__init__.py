@@ -24,4 +24,7 @@ for _name in _MODULES:
 
 
 def main() -> None:
+    from ._common import terminate_as_exit
+
+    terminate_as_exit()
     app()

@@ -4,12 +4,9 @@ reporting, and output folders that appear whole or not at all."""
 from __future__ import annotations
 
 import contextlib
-import os
-import shutil
-import tempfile
 import tomllib
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Annotated, Any, Iterator
 
 import typer
 from rich.console import Console
@@ -71,27 +68,34 @@ def handle_errors() -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def output_dir(out: Path) -> Iterator[Path]:
-    """Yield a temporary folder beside ``out``; on success it replaces ``out`` in one
-    rename, on any failure it is removed, so no half-written folder is left."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)  # mkdtemp makes it 0700; the result is an ordinary folder
-    try:
+def output_dir(out: Path, command: str, force: bool = False) -> Iterator[Path]:
+    """Yield a temporary folder beside ``out`` that replaces it in one rename on success
+    (:func:`neuroadapt._outdir.replacing`: never over a file or a folder neuroadapt did
+    not write; over its own output only with ``force``).  On any failure it is removed,
+    so no half-written folder is left."""
+    from .._outdir import replacing
+
+    with replacing(Path(out), command, force) as tmp:
         yield tmp
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    old = None
-    if out.exists():
-        old = out.parent / f".{out.name}.old-{os.getpid()}"
-        os.replace(out, old)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+
+
+#: ``--force``: the option of every command whose ``--out`` replaces a folder.
+ForceOpt = Annotated[bool, typer.Option(
+    "--force", help="Replace --out if it holds an earlier neuroadapt output (never a folder neuroadapt "
+                    "did not write, never a file).")]
+
+
+def terminate_as_exit() -> None:
+    """Make SIGTERM raise :class:`SystemExit` (exit code 143), so that a terminated
+    command cleans up (temporary folders, workers) as it does on Ctrl-C."""
+    import signal
+
+    def _exit(signum, frame):
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a second SIGTERM ends at once
+        raise SystemExit(128 + signum)
+
+    with contextlib.suppress(ValueError):  # not the main thread: leave the default
+        signal.signal(signal.SIGTERM, _exit)
 
 
 def echo_error(message: str, code: int = EXIT_BAD_INPUT) -> None:
@@ -99,5 +103,5 @@ def echo_error(message: str, code: int = EXIT_BAD_INPUT) -> None:
     raise typer.Exit(code)
 
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "console", "echo_error", "err_console",
-           "handle_errors", "load_scenario", "output_dir", "parse_sets", "parse_value"]
+__all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "ForceOpt", "console", "echo_error", "err_console",
+           "handle_errors", "load_scenario", "output_dir", "parse_sets", "parse_value", "terminate_as_exit"]

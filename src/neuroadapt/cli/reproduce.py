@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from ._common import console, echo_error, err_console, handle_errors, output_dir
+from ._common import ForceOpt, console, err_console, handle_errors, output_dir
 
 reproduce_app = typer.Typer(no_args_is_help=True, add_completion=False,
                             help="Reproduce published studies (tables, figures, report).")
@@ -16,22 +16,17 @@ reproduce_app = typer.Typer(no_args_is_help=True, add_completion=False,
 
 @reproduce_app.command("thesis")
 def thesis(out: Annotated[Path, typer.Option(
-        "--out", "-o", help="Folder to write (replaced whole on success, untouched on failure).")]
-        = Path("reproduction")) -> None:
+        "--out", "-o", help="Folder to write, whole on success, untouched on failure; must be new or empty, "
+                            "or an earlier neuroadapt output replaced with --force.")]
+        = Path("reproduction"), force: ForceOpt = False) -> None:
     """Reproduce the thesis: Tables 4.1 and 5.1 with verdicts, figures 3.1–5.7,
     report.html / report.md and an animation of the arm under the MLNN."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from ..reproduce import PROGRESS_STEPS, reproduce_thesis
 
-    if out.exists() and not out.is_dir():
-        echo_error(f"--out {str(out)!r} is an existing file; give a folder (it is replaced whole on success)")
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        echo_error(f"--out {str(out)!r}: cannot create its parent folder: {err.strerror}")
     start = time.perf_counter()
-    with handle_errors(), output_dir(out) as tmp:
+    with handle_errors(), output_dir(out, "reproduce thesis", force) as tmp:
         with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                       TimeElapsedColumn(), console=err_console, transient=True) as progress:
             task = progress.add_task("starting", total=PROGRESS_STEPS)

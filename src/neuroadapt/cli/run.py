@@ -1,7 +1,8 @@
 """Commands ``run``, ``compare``, ``presets``, ``controllers`` and ``scenario show``.
 
 ``run`` and ``compare`` print a table (stdout) or, with ``--out DIR``, write a whole
-folder that appears at once or not at all.  Progress goes to stderr, so ``--json``
+folder that appears at once or not at all; DIR must be new or empty, or an earlier
+neuroadapt output replaced with ``--force`` (:mod:`neuroadapt._outdir`).  Progress goes to stderr, so ``--json``
 leaves exactly one JSON object on stdout.
 """
 
@@ -17,13 +18,15 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from ._common import console, echo_error, err_console, handle_errors, load_scenario, output_dir, parse_sets
+from ._common import (ForceOpt, console, echo_error, err_console, handle_errors, load_scenario, output_dir,
+                      parse_sets)
 
 SetOpt = Annotated[Optional[list[str]], typer.Option(
     "--set", "-s", metavar="KEY.PATH=VALUE",
     help="Override a scenario field, value as a TOML literal (repeatable), e.g. simulation.horizon=2.")]
 OutOpt = Annotated[Optional[Path], typer.Option(
-    "--out", "-o", help="Write the results into this folder (replaced whole on success).")]
+    "--out", "-o", help="Write the results into this new (or empty) folder, whole on success; "
+                        "an earlier output of neuroadapt is replaced only with --force.")]
 SpecArg = Annotated[str, typer.Argument(metavar="SCENARIO_OR_PRESET",
                                         help="A preset name (see `neuroadapt presets`) or a scenario TOML file.")]
 
@@ -41,10 +44,14 @@ def _table_console():
 
 
 @contextlib.contextmanager
-def _writing(out: Path) -> Iterator[Path]:
-    """:func:`output_dir`, with a folder that cannot be written reported as bad input (exit 2)."""
+def _writing(out: Path | None, command: str, force: bool) -> Iterator[Path | None]:
+    """:func:`output_dir` (None without ``--out``), entered before any work so that a
+    refused ``--out`` costs nothing; a folder that cannot be written is bad input (exit 2)."""
+    if out is None:
+        yield None
+        return
     try:
-        with output_dir(out) as tmp:
+        with output_dir(out, command, force) as tmp:
             yield tmp
     except OSError as err:
         echo_error(f"--out {out}: cannot write: {err.strerror or err}")
@@ -65,7 +72,7 @@ def _scenario(spec: str, controller: str | None, variant: str | None, sets: list
     return base.with_overrides(over).with_overrides(parse_sets(sets))
 
 
-def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None,
+def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None, force: ForceOpt = False,
         as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
         controller: Annotated[Optional[str], typer.Option(help="Replace the controller kind.")] = None,
         variant: Annotated[Optional[str], typer.Option(help="thesis or corrected (slnn, mlnn).")] = None) -> None:
@@ -75,13 +82,14 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None,
 
     with handle_errors():
         s = _scenario(spec, controller, variant, sets)
-        with err_console.status(f"simulating {s.name} ({s.simulation.horizon:g} s, dt = {s.simulation.dt:g} s)"):
-            result = simulate(s)
-        if out is not None:
-            with err_console.status(f"writing {out}"), _writing(out) as tmp:
-                from ._output import write_run
+        with _writing(out, "run", force) as tmp:
+            with err_console.status(f"simulating {s.name} ({s.simulation.horizon:g} s, dt = {s.simulation.dt:g} s)"):
+                result = simulate(s)
+            if tmp is not None:
+                with err_console.status(f"writing {out}"):
+                    from ._output import write_run
 
-                write_run(result, tmp)
+                    write_run(result, tmp)
         if as_json:
             sys.stdout.write(metrics_json(result) + "\n")
             return
@@ -168,7 +176,7 @@ def compare(spec: SpecArg,
             controllers: Annotated[str, typer.Option(
                 "--controllers", "-c", help="Comma-separated kinds, each optionally KIND:VARIANT "
                                             "(e.g. pid,adaptive,slnn,mlnn:corrected).")] = "pid,adaptive,slnn,mlnn",
-            sets: SetOpt = None, out: OutOpt = None,
+            sets: SetOpt = None, out: OutOpt = None, force: ForceOpt = False,
             match_effort: Annotated[Optional[float], typer.Option(
                 "--match-effort", metavar="RMS_TAU",
                 help="First scale each controller's feedback gains so its RMS torque is RMS_TAU [N m].")] = None,
@@ -178,48 +186,50 @@ def compare(spec: SpecArg,
 
     from .. import effort
     from ..errors import SimulationDiverged
-    from ..simulate import simulate
+    from ..simulate import check_recordings, simulate
     from ._output import compare_csv, compare_markdown, compare_rows, compare_table, gain_note
 
     with handle_errors():
         scenarios = compare_scenarios(spec, _parse_controllers(controllers), sets)
         if match_effort is not None and not match_effort > 0:
             echo_error(f"--match-effort = {match_effort:g}: the target RMS torque must be > 0 N m")
-        results, scales = {}, ({} if match_effort is not None else None)
-        columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-                   TimeElapsedColumn())
-        with Progress(*columns, console=err_console, transient=True) as progress:
-            task = progress.add_task("compare", total=len(scenarios))
-            for label, s in scenarios.items():
-                try:
-                    if scales is not None:
-                        progress.update(task, description=f"{label}: matching RMS τ = {match_effort:g} N m")
-                        s, scales[label] = effort.match_effort(s, match_effort)
-                        scenarios[label] = s
-                    progress.update(task, description=f"{label}: simulating")
-                    results[label] = simulate(s)
-                except SimulationDiverged as err:
-                    raise _labelled(err, label) from None
-                progress.advance(task)
-        metrics = {k: r.metrics for k, r in results.items()}
-        rows = compare_rows(metrics, scales)
-        first = next(iter(scenarios.values()))
-        title = (f"{first.name.split('/')[0]}: {first.simulation.horizon:g} s, dt = {first.simulation.dt:g} s"
-                 + (f", effort-matched to RMS τ = {match_effort:g} N m" if scales is not None else ""))
-        note = gain_note(scenarios, matched=scales is not None)
-        if out is not None:
-            with err_console.status(f"writing {out}"), _writing(out) as tmp:
-                from ..io import _json_ready
-                from ._output import write_overlays
-
-                (tmp / "comparison.md").write_text(compare_markdown(rows, title, note))
-                (tmp / "comparison.csv").write_text(compare_csv(rows))
-                doc = {"title": title, "metrics": metrics, **({"effort": scales} if scales is not None else {})}
-                (tmp / "metrics.json").write_text(json.dumps(_json_ready(doc), indent=2, allow_nan=False) + "\n")
-                (tmp / "scenarios").mkdir()
+        check_recordings(list(scenarios.values()))  # all the results are kept until written
+        with _writing(out, "compare", force) as tmp:
+            results, scales = {}, ({} if match_effort is not None else None)
+            columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(),
+                       TextColumn("{task.completed}/{task.total}"), TimeElapsedColumn())
+            with Progress(*columns, console=err_console, transient=True) as progress:
+                task = progress.add_task("compare", total=len(scenarios))
                 for label, s in scenarios.items():
-                    s.to_toml(tmp / "scenarios" / f"{label.replace('/', '-')}.toml")
-                write_overlays(results, tmp / "figures")
+                    try:
+                        if scales is not None:
+                            progress.update(task, description=f"{label}: matching RMS τ = {match_effort:g} N m")
+                            s, scales[label] = effort.match_effort(s, match_effort)
+                            scenarios[label] = s
+                        progress.update(task, description=f"{label}: simulating")
+                        results[label] = simulate(s)
+                    except SimulationDiverged as err:
+                        raise _labelled(err, label) from None
+                    progress.advance(task)
+            metrics = {k: r.metrics for k, r in results.items()}
+            rows = compare_rows(metrics, scales)
+            first = next(iter(scenarios.values()))
+            title = (f"{first.name.split('/')[0]}: {first.simulation.horizon:g} s, dt = {first.simulation.dt:g} s"
+                     + (f", effort-matched to RMS τ = {match_effort:g} N m" if scales is not None else ""))
+            note = gain_note(scenarios, matched=scales is not None)
+            if tmp is not None:
+                with err_console.status(f"writing {out}"):
+                    from ..io import _json_ready
+                    from ._output import write_overlays
+
+                    (tmp / "comparison.md").write_text(compare_markdown(rows, title, note))
+                    (tmp / "comparison.csv").write_text(compare_csv(rows))
+                    doc = {"title": title, "metrics": metrics, **({"effort": scales} if scales is not None else {})}
+                    (tmp / "metrics.json").write_text(json.dumps(_json_ready(doc), indent=2, allow_nan=False) + "\n")
+                    (tmp / "scenarios").mkdir()
+                    for label, s in scenarios.items():
+                        s.to_toml(tmp / "scenarios" / f"{label.replace('/', '-')}.toml")
+                    write_overlays(results, tmp / "figures")
         if as_json:
             from ..io import _json_ready
 

@@ -7,7 +7,9 @@ database (``postgresql://user:pass@host:5432/db`` lets workers on several machin
 one study).  Rerunning the command continues the study until it holds N finished
 trials.  The outputs (``best.toml``, ``trials.csv``, ``summary.json``, ``history.png``,
 ``importance.png``, ``report.md``, ``report.html``) are written into a temporary folder
-and each moved into DIR at the end, so a failed run leaves no half-written output.  A
+``DIR/.report.tmp-PID-…`` and each moved into DIR at the end, so a failed run leaves no
+half-written output (and the next run removes such a folder left by a killed one).  DIR
+must be new, empty or a tune folder: any other folder, or a file, is refused (exit 2).  A
 bad tune file exits with code 2 before anything is created.
 """
 
@@ -15,12 +17,12 @@ from __future__ import annotations
 
 import os
 import shutil
-import tempfile
 from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
 
+from .. import _outdir
 from ._common import EXIT_BAD_INPUT, echo_error, err_console, handle_errors
 
 OUTPUTS = ("best.toml", "trials.csv", "summary.json", "history.png", "importance.png", "report.md", "report.html")
@@ -47,12 +49,11 @@ def tune(
         if trials is not None and trials < 1:
             echo_error(f"--trials = {trials}: must be >= 1")
         out_dir = Path(out) if out is not None else Path(f"tune-{tune_file.stem}")
-        if out_dir.exists() and not out_dir.is_dir():
-            echo_error(f"--out {str(out_dir)!r} exists and is not a folder")
+        _outdir.check_resume(out_dir, "tune", own=_is_tune_dir)
         name = study or t.study_name
         created = not out_dir.exists()
         if storage is None:
-            out_dir.mkdir(parents=True, exist_ok=True)
+            _outdir.create(out_dir, "tune")
             url = _t.default_storage(out_dir)
         else:
             url = storage
@@ -63,7 +64,7 @@ def tune(
                 shutil.rmtree(out_dir, ignore_errors=True)
             raise
         if report:
-            out_dir.mkdir(parents=True, exist_ok=True)
+            _outdir.create(out_dir, "tune")
             with err_console.status(f"writing the report into {out_dir}"):
                 summary = _write(t, st, out_dir)
             b = summary["before"]
@@ -98,17 +99,19 @@ def _run(t, url: str, trials: int | None, name: str):
 def _write(t, st, out_dir: Path) -> dict:
     from .. import tune_report
 
-    tmp = Path(tempfile.mkdtemp(prefix=".report.tmp-", dir=out_dir))
-    try:
+    with _outdir.scratch(out_dir, "report") as tmp:  # .report.tmp-PID-…, stale ones removed first
         summary = tune_report.write(t, st, tmp)
         for name in OUTPUTS:
             if (tmp / name).exists():
                 os.replace(tmp / name, out_dir / name)
             elif (out_dir / name).exists():  # e.g. an importance figure from an earlier run
                 (out_dir / name).unlink()
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
     return summary
+
+
+def _is_tune_dir(folder: Path) -> bool:
+    """A tune folder written before output folders carried a marker."""
+    return any((folder / name).is_file() for name in ("study.db", "summary.json", "best.toml"))
 
 
 def register(app: typer.Typer) -> None:
