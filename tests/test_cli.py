@@ -184,13 +184,17 @@ def test_run_set_takes_effect():
 
 
 def test_run_out_writes_everything(tmp_path):
+    from neuroadapt._outdir import MARKER, write_marker
+
     out = tmp_path / "run"
     (out).mkdir()
+    write_marker(out, "run")  # an earlier output of neuroadapt: replaced whole with --force
     (out / "stale.txt").write_text("from an earlier run")
-    res = invoke("run", "thesis-2link", *H, "--out", str(out), "--json")
+    res = invoke("run", "thesis-2link", *H, "--out", str(out), "--json", "--force")
     assert res.exit_code == 0, res.stderr
     printed = json.loads(res.stdout)
-    assert sorted(p.name for p in out.iterdir()) == ["figures", "metrics.json", "scenario.toml", "timeseries.parquet"]
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "figures", "metrics.json", "scenario.toml",
+                                                    "timeseries.parquet"]
     assert json.loads((out / "metrics.json").read_text()) == printed
     s = na.Scenario.from_toml(out / "scenario.toml")
     assert s == na.preset("thesis-2link", overrides={"simulation.horizon": 0.1})
@@ -214,18 +218,21 @@ def test_run_out_not_writable(tmp_path):
 
 # ---- divergence: exit 3, time and state, nothing written -----------------------------
 def test_run_diverged_exit_3(tmp_path):
+    from neuroadapt._outdir import MARKER, write_marker
+
     out = tmp_path / "out"
     out.mkdir()
+    write_marker(out, "run")
     (out / "keep.txt").write_text("earlier results")
     res = invoke("run", "thesis-2link", "--controller", "pid", "--set", "controller.kp=[1e9, 1e9]",
-                 "--set", "controller.kd=[1e6, 1e6]", *H, "--out", str(out))
+                 "--set", "controller.kd=[1e6, 1e6]", *H, "--out", str(out), "--force")
     assert res.exit_code == 3, (res.stdout, res.stderr)
     msg = message(res)
     assert "diverged at t =" in msg and "q =" in msg
     t = float(msg.split("diverged at t =")[1].split()[0])
     assert 0 < t <= 0.1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]  # no temporary folder left
-    assert [p.name for p in out.iterdir()] == ["keep.txt"]  # the earlier folder untouched
+    assert sorted(p.name for p in out.iterdir()) == [MARKER, "keep.txt"]  # the earlier folder untouched
 
 
 def test_run_diverged_at_start(tmp_path):

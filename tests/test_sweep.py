@@ -71,7 +71,10 @@ def test_outputs_and_rows(reference):
         assert (reference / name).is_file(), name
     html = (reference / "report.html").read_text()
     assert "data:image/png;base64," in html and "at least 70" in html
-    assert not any(p.name.startswith(".") for p in reference.rglob("*"))
+    from neuroadapt._outdir import MARKER, marker_command
+
+    assert marker_command(reference) == "sweep"  # neuroadapt's own output folder
+    assert not any(p.name.startswith(".") for p in reference.rglob("*") if p.name != MARKER)  # no temporary file
 
 
 def test_inputs_are_the_sampled_values(reference):
@@ -157,8 +160,15 @@ def test_resume_skips_finished_chunks(reference, tmp_path):
     kept = {p.name: p.stat().st_mtime_ns for p in parts[1:]}
     parts[0].unlink()
     (out / "samples.parquet").unlink()
-    (out / "parts" / ".chunk-000002.parquet.tmp-1").write_bytes(b"half-written by a killed run")
+    import subprocess
+    import sys
+
+    killed = subprocess.Popen([sys.executable, "-c", "pass"])
+    killed.wait()  # its PID is no process's now
+    half = out / "parts" / f".chunk-000002.parquet.tmp-{killed.pid}"
+    half.write_bytes(b"half-written by a killed run")
     sweep.run(sweep.from_dict(definition()), out, progress=False, report=False)
+    assert not half.exists()
     assert digest(out / "samples.parquet") == digest(reference / "samples.parquet")
     assert {p.name: p.stat().st_mtime_ns for p in sorted((out / "parts").glob("chunk-*.parquet"))[1:]} == kept
 
