@@ -127,6 +127,16 @@ def test_symlink_is_refused(tmp_path):
     assert link.is_symlink() and (target / "src" / "notes.txt").read_text() == "x"
 
 
+@pytest.mark.parametrize("where", [".", "..", "sub/.."])
+def test_current_folder_is_refused(where, tmp_path, monkeypatch):
+    """Even empty, the current folder (or one holding it) cannot be replaced by a rename."""
+    (tmp_path / "here").mkdir()
+    monkeypatch.chdir(tmp_path / "here")
+    res = invoke("run", "thesis-2link", *SHORT, "--out", where, "--force")
+    assert res.exit_code == 2 and "current folder" in said(res)
+    assert [p.name for p in tmp_path.iterdir()] == ["here"] and not any((tmp_path / "here").iterdir())
+
+
 def test_own_output_is_replaced_only_with_force(tmp_path):
     out = tmp_path / "o"
     out.mkdir()  # an empty folder is used as it is

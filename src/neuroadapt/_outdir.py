@@ -138,6 +138,10 @@ def check(out: Path, force: bool = False, option: str = "--out") -> None:
     err = _not_a_folder(out, option)
     if err is not None:
         raise err
+    where, cwd = Path(os.path.abspath(out)), Path.cwd()
+    if where == cwd or where in cwd.parents:
+        raise OutputFolderError(f"{option} {str(out)!r} is the current folder or holds it; give a folder of "
+                                "its own (it is replaced whole)")
     if not out.exists():
         return
     try:
@@ -170,25 +174,25 @@ def replacing(out: Path, command: str, force: bool = False, option: str = "--out
     process may have written it meanwhile).  On any exception (KeyboardInterrupt and
     SystemExit included) the temporary folder is removed and ``out`` is untouched.
     """
-    out = Path(out)
     check(out, force, option)
+    shown, out = str(out), Path(os.path.abspath(out))  # "a/.." has a name and a parent
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         remove_stale(out.parent, out.name)
         tmp = _mkdtemp(out.parent, out.name)
     except OSError as err:
-        raise OutputFolderError(f"{option} {str(out)!r}: cannot write there: {err.strerror or err}") from None
+        raise OutputFolderError(f"{option} {shown!r}: cannot write there: {err.strerror or err}") from None
     try:
         write_marker(tmp, command)
         yield tmp
-        check(out, force, option)
-        _swap(tmp, out, option)
+        check(Path(shown), force, option)
+        _swap(tmp, out, shown, option)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
-def _swap(tmp: Path, out: Path, option: str) -> None:
+def _swap(tmp: Path, out: Path, shown: str, option: str) -> None:
     """Put ``tmp`` in the place of ``out`` (absent, empty, or moved aside and then removed)."""
     old = None
     if out.exists() and any(out.iterdir()):
@@ -200,7 +204,7 @@ def _swap(tmp: Path, out: Path, option: str) -> None:
         if old is not None:
             os.replace(old / out.name, out)
             old.rmdir()
-        raise OutputFolderError(f"{option} {str(out)!r}: cannot write there: {err.strerror or err}") from None
+        raise OutputFolderError(f"{option} {shown!r}: cannot write there: {err.strerror or err}") from None
     if old is not None:
         shutil.rmtree(old, ignore_errors=True)
 
