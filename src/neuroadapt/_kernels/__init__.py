@@ -77,20 +77,23 @@ def _private_cache() -> str:
     import warnings
 
     path = cache_dir()
+    where, fix = path.parent, "chmod go-w it, or set NEUROADAPT_CACHE_DIR to a folder of your own"
     try:
         path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
-        path.mkdir(mode=0o700, exist_ok=True)
-        where = path.parent if _unsafe(path.parent) else path
-        reason = _unsafe(where)
+        reason = _unsafe(path.parent)
+        if reason is None:
+            where = path
+            path.mkdir(mode=0o700, exist_ok=True)
+            reason = _unsafe(path)
     except OSError as err:
-        reason, where = f"it cannot be created ({err.strerror or err})", path
+        reason = f"it cannot be created ({err.strerror or err})"
+        fix = "set NEUROADAPT_CACHE_DIR to a folder of your own"
     if reason is None:
         return str(path)
     tmp = tempfile.mkdtemp(prefix="neuroadapt-kernels-")
     atexit.register(shutil.rmtree, tmp, ignore_errors=True)
-    warnings.warn(f"neuroadapt: not using the kernel cache {where}: {reason}; its files are pickles that "
-                  "every run loads, so only you may write there (chmod go-w it, or set NEUROADAPT_CACHE_DIR "
-                  "to a folder of your own). Kernels are compiled for this process only.",
+    warnings.warn(f"neuroadapt: not using the kernel cache {where}: {reason}. Its files are pickles that every "
+                  f"run loads, so only you may write there ({fix}). Kernels are compiled for this process only.",
                   RuntimeWarning, stacklevel=2)
     return tmp
 
