@@ -60,7 +60,7 @@ def tune(
         try:
             st = _run(t, url, trials, name)
         except _t.TuneFileError:
-            if created and storage is not None:
+            if created:  # nothing of a refused tune is left behind
                 shutil.rmtree(out_dir, ignore_errors=True)
             raise
         if report:
