@@ -102,8 +102,31 @@ def test_scenario_show_round_trip(args, kw, tmp_path):
     path.write_text(res.stdout)
     loaded = na.Scenario.from_toml(path)
     original = na.preset(args[0], **kw)
-    assert loaded == original
-    assert loaded.to_toml() == res.stdout
+    assert loaded == original.resolved()
+    assert loaded.resolved() == loaded  # nothing left to write out
+    assert res.stdout.startswith(loaded.to_toml())
+    # every field of the schema appears: with its value, or (unset) as a comment
+    data = tomllib.loads(res.stdout)
+    comments = {line.split(":")[0][2:] for line in res.stdout.splitlines() if line.startswith("# ")}
+
+    def leaves(model, prefix=""):
+        for name in type(model).model_fields:
+            v = getattr(model, name)
+            if hasattr(type(v), "model_fields"):
+                yield from leaves(v, f"{prefix}{name}.")
+            else:
+                yield prefix + name
+
+    for leaf in leaves(loaded):
+        node = data
+        for k in leaf.split("."):
+            node = node.get(k) if isinstance(node, dict) else None
+        assert node is not None or leaf in comments, leaf
+    for leaf in ("reference.offset", "reference.amplitude", "simulation.q0", "simulation.qd0"):
+        node = data
+        for k in leaf.split("."):
+            node = node[k]
+        assert len(node) == original.plant.n
     short = {"simulation.horizon": 0.05}
     assert_same_result(na.simulate(loaded.with_overrides(short)), na.simulate(original.with_overrides(short)))
 
@@ -154,7 +177,7 @@ def test_run_table():
     ("simulation.dt=abc", "simulation.dt"),
     ("simulation.horizon=[1, 2]", "simulation.horizon"),
     ("actuator.inverse.enabled=7.5", "actuator.inverse.enabled"),
-    ("controller.L=2.5", "controller.mlnn.L"),
+    ("controller.L=2.5", "controller.L"),
     ("reference.offset=2.5", "reference.offset"),
     ("simulation.stride=0", "simulation.stride"),
     ("plant.nope=1", "plant.nope"),

@@ -359,3 +359,38 @@ def test_base_file_and_labelled_controllers(tmp_path):
     assert s20.actuator.deadzone.d_plus == s5.actuator.deadzone.d_plus == df.loc[2, "in:actuator.deadzone.d_plus"]
     ise = df.set_index(["sample", "controller"])["ise"]
     assert ise[(1, "adaptive-K20")] < ise[(1, "adaptive-K5")]  # a higher gain on r tracks closer
+
+
+def test_degradation_along_a_swept_field():
+    """The width at which each controller's median first exceeds 2 × its nominal value,
+    on a constructed table whose medians are known."""
+    from neuroadapt import sweep_report
+
+    d = sweep.from_dict(definition(samples=8, controllers=["pid", "adaptive", "mlnn"], params=[
+        {"path": "actuator.deadzone.d_plus", "kind": "grid", "values": [0.35, 1.0, 2.0, 4.0]},
+        {"path": "actuator.inverse.enabled", "kind": "grid", "values": [True, False]},
+        {"path": "actuator.deadzone.d_minus", "kind": "uniform", "low": -0.3, "high": -0.1}]))
+    plan = sweep.plan(d)
+    rows = []
+    for x in (0.35, 1.0, 2.0, 4.0):
+        for inv in (True, False):
+            for spread in (-0.2, 0.0, 5.0):  # three samples per level: the median is the middle one
+                for lb, ise, status in (("pid", (1.0 if inv else 1.5) + x, "ok"),
+                                        ("adaptive", 1.0, "diverged" if x == 4.0 and spread >= 0 else "ok"),
+                                        ("mlnn", 1.0 + 0.1 * x, "ok")):
+                    rows.append({"controller": lb, "status": status, "ise": ise + spread,
+                                 "in:actuator.deadzone.d_plus": x, "in:actuator.inverse.enabled": inv,
+                                 "in:actuator.deadzone.d_minus": -0.2})
+    df = pd.DataFrame(rows)
+    items = sweep_report.degradation(plan, df)
+    got = {(it["controller"], it["group"]["actuator.inverse.enabled"]): it for it in items}
+    assert {it["field"] for it in items} == {"actuator.deadzone.d_plus"}  # the grid field, not the random one
+    assert got[("pid", True)]["nominal"] == pytest.approx(1.35)
+    assert got[("pid", True)]["level"] == 2.0 and got[("pid", False)]["level"] == 2.0  # 3.0 > 2.7; 2.5 < 2.7
+    assert got[("pid", False)]["ratio"] == pytest.approx(3.5 / 1.35)
+    assert got[("adaptive", True)]["level"] == 4.0  # diverged samples count as +inf
+    assert got[("mlnn", True)]["level"] is None and got[("mlnn", True)]["at"] == 4.0
+    assert got[("mlnn", True)]["ratio"] == pytest.approx(1.4 / 1.035)
+    text = " ".join(sweep_report.degradation_statement(items))
+    assert "pid degrades first, at 2 with actuator.inverse.enabled = true" in text
+    assert "mlnn not within the swept range" in text

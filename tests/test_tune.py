@@ -30,7 +30,7 @@ POOR = {"controller.kp": [0.5], "controller.ki": [0.1], "controller.kd": [0.2],
 FACTOR = 10.0
 
 PID_1LINK = {
-    "base": {"scenario": "thesis-1link", "controller": "pid", "set": POOR},
+    "controller": "pid", "base": {"preset": "thesis-1link", "overrides": POOR},
     "gain": [{"path": "controller.kp", "low": 0.1, "high": 200.0},
              {"path": "controller.ki", "low": 0.01, "high": 100.0},
              {"path": "controller.kd", "low": 0.01, "high": 20.0}],
@@ -72,8 +72,8 @@ def values(study):
 
 # ---- search space ------------------------------------------------------------------
 def test_vector_gain_each_and_together():
-    two = {"base": {"scenario": "thesis-2link", "controller": "pid",
-                    "set": {"simulation.horizon": 0.5, "simulation.dt": 1e-3}},
+    two = {"controller": "pid", "base": {"preset": "thesis-2link",
+                                         "overrides": {"simulation.horizon": 0.5, "simulation.dt": 1e-3}},
            "gain": [{"path": "controller.kp", "low": 1.0, "high": 50.0, "vector": "together"},
                     {"path": "controller.kd", "low": 1.0, "high": 50.0, "vector": "each"}]}
     t = T.from_dict(two)
@@ -125,7 +125,7 @@ def test_constraint_and_divergence_fail_with_reason(tmp_path):
         T.best(t, st)
     # divergence: the bound is below the path's own size (q_d up to 3.7 rad)
     d = spec(study={"trials": 2, "seed": 0})
-    d["base"]["set"]["simulation.divergence_bound"] = 3.0
+    d["base"]["overrides"]["simulation.divergence_bound"] = 3.0
     (tmp_path / "d").mkdir()
     st = T.optimize(T.from_dict(d), T.default_storage(tmp_path / "d"))
     assert all("diverged at t =" in tr.user_attrs[T.FAILURE] for tr in st.trials)
@@ -199,7 +199,7 @@ BAD = [
     ("unknown objective", spec(objective={"error": "mse"}), ["objective.error", "'mse'", "'ise'"]),
     ("log of zero", spec(gain__0__low=0.0), ["scale 'log' needs low > 0"]),
     ("same seeds", spec(monte_carlo__holdout_seed=1), ["holdout_seed = 1 equals seed"]),
-    ("unknown key", spec(study={"trails": 3}), ["study.trails", "Extra inputs"]),
+    ("unknown key", spec(study={"trails": 3}), ["study.trails", "unknown field", "did you mean 'trials'"]),
     ("constrained needs tpe", spec(constraints={"max_tau": 5.0, "mode": "constrained"}),
      ["needs study.sampler = 'tpe'", "'cmaes'"]),
     ("not a gain field", spec(gain__0__path="plant.J"), ["'plant.J' is not a gain of controller 'pid'"]),
@@ -247,7 +247,7 @@ def test_sigkill_then_rerun_continues_the_study(tmp_path):
     n = 24
     # 20 s at dt = 1e-3: each trial takes long enough that the kill usually hits one running
     data = spec(study={"name": "resume", "trials": n, "seed": 0})
-    data["base"]["set"] = {**POOR, "simulation.horizon": 20.0}
+    data["base"]["overrides"] = {**POOR, "simulation.horizon": 20.0}
     f = write(tmp_path, data)
     out = tmp_path / "out"
     url = T.default_storage(out)
@@ -302,3 +302,38 @@ def test_sigkill_then_rerun_continues_the_study(tmp_path):
     assert len(final) == n + len(running_at_kill)
     points = [tuple(sorted(p.items())) for p, _ in complete.values()]
     assert len(set(points)) == len(points)
+
+
+# ---- one file syntax: the base-scenario section of a sweep file --------------------------
+@pytest.mark.parametrize("base,needles", [
+    ({"scenario": "thesis-1link", "set": POOR}, ["'scenario' → preset = ", "'set' → overrides = "]),
+    ({"preset": "thesis-1link", "controller": "pid"}, ["'controller' → controller = \"KIND\" at the top"]),
+    ({"preset": "thesis-1link", "variant": "thesis"}, ["'variant' → variant = "]),
+])
+def test_old_tune_base_keys_are_refused_naming_the_new_ones(tmp_path, base, needles):
+    data = {**spec(), "base": base}
+    with pytest.raises(T.TuneFileError) as err:
+        T.from_dict(data)
+    text = " ".join(str(err.value).split())
+    assert "field 'base'" in text and "no longer keys of [base]" in text
+    for n in needles:
+        assert n in text, (n, text)
+    f = write(tmp_path, data)
+    r = CliRunner().invoke(app, ["tune", str(f), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 2 and needles[0] in " ".join(r.output.split())
+
+
+def test_tune_and_sweep_files_share_the_base_section(tmp_path):
+    """The same [base] table (preset or file, plus overrides) resolves to the same scenario
+    in a tune file and in a sweep file."""
+    from neuroadapt import sweep
+
+    na.preset("thesis-1link", overrides={"plant.J": 0.05}).to_toml(tmp_path / "motor.toml")
+    for base in ({"preset": "thesis-1link", "overrides": POOR}, {"file": "motor.toml", "overrides": POOR}):
+        (tmp_path / "t.toml").write_text(tomli_w.dumps({**spec(), "base": base}))
+        t = T.load(tmp_path / "t.toml")
+        (tmp_path / "s.toml").write_text(tomli_w.dumps({"samples": 1, "controllers": ["pid"], "base": base}))
+        d, folder = sweep.load(tmp_path / "s.toml")
+        assert sweep.plan(d, folder).bases["pid"] == t.base
+        assert t.base.controller.kp == [0.5] and t.base.simulation.horizon == 3.0
+    assert t.base.plant.J == 0.05  # the file's plant

@@ -49,7 +49,7 @@ def test_two_workers_share_one_study_on_postgresql(tmp_path, pg_url):
     n = 16
     name = f"test-{uuid.uuid4().hex[:12]}"
     data = {**PID_1LINK, "study": {"name": name, "sampler": "cmaes", "seed": 0, "trials": n}}
-    data["base"] = {**data["base"], "set": {**POOR, "simulation.horizon": 5.0}}
+    data["base"] = {**data["base"], "overrides": {**POOR, "simulation.horizon": 5.0}}
     f = tmp_path / "t.toml"
     f.write_text(tomli_w.dumps(data))
     import neuroadapt as na

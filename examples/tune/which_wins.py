@@ -23,10 +23,8 @@ HERE = Path(__file__).resolve().parent
 
 
 def tune_file(common: dict, kind: str, own: dict) -> dict:
-    base = {**common["base"], "controller": kind}
-    if "variant" in own:
-        base["variant"] = own["variant"]
-    return {"base": base, "gain": own["gain"], "objective": common["objective"],
+    return {"controller": kind, **({"variant": own["variant"]} if "variant" in own else {}),
+            "base": common["base"], "gain": own["gain"], "objective": common["objective"],
             "constraints": common["constraints"], "monte_carlo": common["monte_carlo"],
             "study": {**common["study"], "name": f"which-wins-{kind}"}}
 

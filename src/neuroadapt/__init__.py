@@ -1,11 +1,17 @@
 """neuroadapt: adaptive and neuroadaptive control of manipulators with input deadzone.
 
-Public API::
+Public API, one function per command::
 
     import neuroadapt as na
-    s = na.preset("thesis-2link", controller="mlnn", variant="thesis")
-    res = na.simulate(s)
+    s = na.preset("thesis-2link", controller="mlnn", variant="thesis")   # or na.Scenario.from_toml(path)
+    res = na.simulate(s)                       # neuroadapt run
     res.metrics["ise"]
+    cmp = na.compare("thesis-2link", ["pid", "adaptive", "slnn", "mlnn"])   # neuroadapt compare
+    cmp.metrics                                # a DataFrame, one row per controller
+    sw = na.sweep("examples/sweeps/deadzone.toml", out="sweep-deadzone")   # neuroadapt sweep ([sweep] extra)
+    sw.samples, sw.summary
+    tu = na.tune("examples/tune/pid-1link.toml", out="tune-pid-1link")    # neuroadapt tune ([tune] extra)
+    tu.best, tu.trials
 """
 
 from __future__ import annotations
@@ -14,11 +20,23 @@ from . import actuators, controllers, metrics, models
 from .errors import ScenarioError, SimulationDiverged
 from .models import OneLinkMotor, TwoLinkArm
 from .scenario import Scenario, preset, presets
+from .comparison import Comparison, compare
 from .simulate import BatchItem, Result, simulate, simulate_batch
 
 __version__ = "0.1.0"
 
 __all__ = [
-    "BatchItem", "OneLinkMotor", "Result", "Scenario", "ScenarioError", "SimulationDiverged", "TwoLinkArm",
-    "actuators", "controllers", "metrics", "models", "preset", "presets", "simulate", "simulate_batch", "__version__",
+    "BatchItem", "Comparison", "OneLinkMotor", "Result", "Scenario", "ScenarioError", "SimulationDiverged",
+    "TwoLinkArm", "actuators", "compare", "controllers", "metrics", "models", "preset", "presets", "simulate",
+    "simulate_batch", "sweep", "tune", "__version__",
 ]
+
+
+def __getattr__(name: str):
+    # neuroadapt.sweep(...) and neuroadapt.tune(...): the modules themselves are callable;
+    # imported on first use (their optional dependencies only when they run)
+    if name in ("sweep", "tune"):
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -18,6 +18,15 @@ import numpy as np
 
 from ._kernels import loop as _l
 
+#: Unit of each metric key of :attr:`neuroadapt.Result.metrics` (docs/conventions.md);
+#: ``raw_*`` are the thesis's sample sums without dt.  ``*_joint`` keys are the same
+#: quantities per joint, in the same units.
+UNITS = {
+    "ise": "rad² s", "iae": "rad s", "itae": "rad s²", "raw_ise": "rad²", "raw_iae": "rad", "raw_itae": "rad s",
+    "rms_e": "rad", "rms_r": "rad/s", "max_e": "rad", "rms_tau": "N m", "max_tau": "N m",
+    "int_tau2": "N² m² s", "tv_u": "N m", "rms_est_error": "N m", "theta_error_final": "mixed",
+}
+
 
 def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
     w = np.zeros_like(t)

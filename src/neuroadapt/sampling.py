@@ -130,6 +130,22 @@ def _field_exists(base: Scenario, path: str) -> bool:
     return True
 
 
+def field_paths(base: Scenario) -> list[str]:
+    """Every dotted field path of the base scenario's schema (sections' fields, not the
+    sections themselves)."""
+    out = []
+
+    def walk(model, prefix):
+        for name in type(model).model_fields:
+            v = getattr(model, name)
+            if hasattr(type(v), "model_fields"):
+                walk(v, f"{prefix}{name}.")
+            else:
+                out.append(prefix + name)
+    walk(base, "")
+    return out
+
+
 def _is_list_field(base: Scenario, path: str) -> bool:
     """Whether the schema types the field at ``path`` as a list (e.g. simulation.q0)."""
     model: Any = base
@@ -158,7 +174,10 @@ def check(base: Scenario, params: list[Param]) -> None:
             raise ScenarioError(f"parameter path {p.path!r} is given twice; give each field one distribution")
         seen.add(p.path)
         if not _field_exists(base, p.path):
-            raise ScenarioError(f"parameter path {p.path!r} is not a field of the scenario "
+            from .errors import did_you_mean
+
+            raise ScenarioError(f"parameter path {p.path!r} is not a field of the scenario"
+                                f"{did_you_mean(p.path, field_paths(base))} "
                                 f"(e.g. actuator.deadzone.d_plus, plant.p1, simulation.q0)")
         if p.mode == "scale" and _get(data, p.path) is None:
             raise ScenarioError(f"parameter {p.path!r}: mode 'scale' needs a base value, and the base "

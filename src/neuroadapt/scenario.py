@@ -319,12 +319,69 @@ class Scenario(Config):
             Path(path).write_text(text)
         return text
 
+    def resolved(self) -> "Scenario":
+        """The same run with every default that stands for a value written out.
+
+        Unset (None) fields that mean a value become that value: the path's ``offset``
+        (2.5), ``amplitude`` (1.2), ``omega`` (1), ``phase`` (0) per joint and the
+        harmonics' phases (0); the initial state ``simulation.q0`` = q_d(0) and
+        ``simulation.qd0`` = 0; ``actuator.deadzone.joints`` (all on); the initial
+        estimates θ̂(0) and Ŵ(0) (zero).  It simulates to the same bits as ``self``.
+        Fields whose unset value means "none" (``controller.period``, the encoder, the
+        velocity filter, ``simulation.max_step``) and the random ``V_hat0`` (drawn from
+        ``simulation.seed``) stay unset.
+        """
+        from ._kernels import references as _kr
+
+        n = self.plant.n
+        d = self.model_dump(mode="json")
+        ref = d["reference"]
+        for key, default in (("offset", 2.5), ("amplitude", 1.2), ("omega", 1.0), ("phase", 0.0)):
+            if ref[key] is None:
+                ref[key] = [default] * n
+        for h in ref["harmonics"]:
+            if h["phase"] is None:
+                h["phase"] = [0.0] * n
+        sim = d["simulation"]
+        if sim["q0"] is None:
+            q_des0 = np.zeros(n)
+            _kr.evaluate(self.reference.pack(n), 0.0, n, q_des0, np.zeros(n), np.zeros(n))
+            sim["q0"] = q_des0.tolist()
+        if sim["qd0"] is None:
+            sim["qd0"] = [0.0] * n
+        dz = d["actuator"]["deadzone"]
+        if dz["joints"] is None:
+            dz["joints"] = [True] * n
+        c = d["controller"]
+        for name, shape in _matrix_shapes(self.controller, n).items():
+            if name != "V_hat0" and c.get(name, 0) is None:
+                c[name] = np.zeros(shape).tolist()
+        return Scenario.from_dict(_drop_none(d))
+
+    def unset_fields(self) -> dict[str, str]:
+        """Dotted path → description of every field left unset (None) in this scenario."""
+        out = {}
+
+        def walk(model, prefix):
+            for name, field in type(model).model_fields.items():
+                v = getattr(model, name)
+                if v is None:
+                    out[prefix + name] = field.description or ""
+                elif hasattr(type(v), "model_fields"):
+                    walk(v, f"{prefix}{name}.")
+                elif isinstance(v, list):
+                    for i, x in enumerate(v):
+                        if hasattr(type(x), "model_fields"):
+                            walk(x, f"{prefix}{name}.{i}.")
+        walk(self, "")
+        return out
+
     @classmethod
     def from_dict(cls, data: dict) -> "Scenario":
         try:
             return cls.model_validate(data)
         except ValidationError as err:
-            raise ScenarioError.from_validation(err) from None
+            raise ScenarioError.from_validation(err, model=cls) from None
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Scenario":
@@ -341,6 +398,27 @@ class Scenario(Config):
         for path, value in overrides.items():
             set_path(data, path, value)
         return Scenario.from_dict(data)
+
+
+def _drop_none(d):
+    if isinstance(d, dict):
+        return {k: _drop_none(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list):
+        return [_drop_none(v) for v in d]
+    return d
+
+
+def load(spec: str | Path, overrides: dict[str, Any] | None = None) -> Scenario:
+    """A preset name (``"thesis-2link"``) or a scenario TOML file, with dotted-path overrides."""
+    if str(spec) in PRESETS:
+        return preset(str(spec), overrides=overrides)
+    path = Path(spec)
+    if not path.exists():
+        from .errors import did_you_mean
+
+        raise ScenarioError(f"{str(spec)!r} is neither a preset{did_you_mean(str(spec), PRESETS)} "
+                            f"(allowed: {', '.join(PRESETS)}) nor an existing file")
+    return Scenario.from_toml(path).with_overrides(overrides)
 
 
 def read_toml(path: str | Path, what: str, error: type[ScenarioError] = ScenarioError) -> dict:
@@ -393,7 +471,13 @@ def set_path(data: dict, path: str, value: Any) -> None:
             if k in _SECTIONS.get(".".join(keys[:i]), ()):
                 nxt = node[k] = {}
             else:
-                raise ScenarioError(f"field path {path!r}: no section {'.'.join(keys[:i + 1])!r}")
+                from .errors import did_you_mean
+
+                names = [n for n, v in node.items() if isinstance(v, dict)] if isinstance(node, dict) else []
+                names = list(dict.fromkeys(names + list(_SECTIONS.get(".".join(keys[:i]), ()))))
+                raise ScenarioError(f"field path {path!r}: no section {'.'.join(keys[:i + 1])!r}"
+                                    f"{did_you_mean(k, names)}"
+                                    + (f" (sections here: {', '.join(names)})" if names else ""))
         if not isinstance(nxt, dict):
             raise ScenarioError(f"field path {path!r}: {'.'.join(keys[:i + 1])!r} is a value, not a section")
         node = nxt
@@ -449,12 +533,16 @@ def preset(name: str, controller: str | None = None, variant: str | None = None,
     overrides : dict, optional
         Dotted field paths to values, e.g. ``{"simulation.dt": 1e-3}``.
     """
+    from .errors import did_you_mean
+
     if name not in PRESETS:
-        raise ScenarioError(f"preset {name!r} does not exist (allowed: {', '.join(PRESETS)})")
+        raise ScenarioError(f"preset {name!r} does not exist{did_you_mean(name, PRESETS)} "
+                            f"(allowed: {', '.join(PRESETS)})")
     data = copy.deepcopy(PRESETS[name])
     if controller is not None:
         if controller not in ctl.KINDS:
-            raise ScenarioError(f"controller {controller!r} does not exist (allowed: {', '.join(ctl.KINDS)})")
+            raise ScenarioError(f"controller {controller!r} does not exist{did_you_mean(controller, ctl.KINDS)} "
+                                f"(allowed: {', '.join(ctl.KINDS)})")
         data["controller"] = {"kind": controller}
     kind = data["controller"]["kind"]
     if variant is not None:

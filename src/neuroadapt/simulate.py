@@ -215,7 +215,61 @@ def _solve_ivp(s: Scenario, a: Assembled):
 
 
 def simulate(scenario: Scenario) -> Result:
-    """Simulate one scenario.
+    """Simulate one scenario (``neuroadapt run``).
+
+    The first call in a fresh environment compiles the numba kernels (about 50 s per
+    kernel on two cores); they are cached on disk, so later calls and later processes
+    start at once.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`neuroadapt.preset`, :meth:`Scenario.from_toml` or
+        :meth:`Scenario.with_overrides`.
+
+    Returns
+    -------
+    Result
+        Arrays with the recorded times as first axis (every ``simulation.stride``-th
+        step), n the number of joints:
+
+        * ``t`` (N+1,) [s]; ``q``, ``qd`` (N+1, n) joint angles [rad] and velocities [rad/s];
+        * ``q_des``, ``qd_des``, ``qdd_des`` the desired path and its derivatives;
+        * ``e`` = q − q_d [rad] (q as measured), ``r`` = ė + α e [rad/s] (the filtered error);
+        * ``tau`` the controller torque, ``u`` the command after the inverse deadzone,
+          ``tau_in`` the torque reaching the joint after the deadzone [N m];
+        * ``f_hat``, ``f_true`` the estimate of the unknown dynamics and its true value
+          [N m] (zero for controllers without one);
+        * ``d_plus``, ``d_minus`` the deadzone widths d⁺(t), d⁻(t) [N m];
+        * ``states`` the controller states by name (``W_hat``, ``V_hat``, ``Phi_hat``,
+          ``theta_hat``, ``theta_error``, …), time first;
+        * ``metrics`` (below), ``info`` (wall time, steps, state size), ``scenario``.
+
+        ``metrics`` keys (totals over joints; ``KEY_joint`` is the per-joint list, same
+        unit; units also in :data:`neuroadapt.metrics.UNITS`):
+
+        ============== ========= ====================================================
+        key            unit      meaning
+        ============== ========= ====================================================
+        ise            rad² s    ∫ ‖e‖² dt (trapezoidal rule)
+        iae            rad s     ∫ Σ|e_j| dt
+        itae           rad s²    ∫ t Σ|e_j| dt
+        raw_ise        rad²      Σ_k ‖e_k‖², the thesis's sample sum (no dt)
+        raw_iae        rad       Σ_k Σ|e_j,k|
+        raw_itae       rad s     Σ_k t_k Σ|e_j,k|
+        rms_e          rad       √(Σ_k ‖e_k‖² / (N+1)), (4.29)
+        rms_r          rad/s     the same for r
+        max_e          rad       max_k |e_j,k|, largest joint
+        rms_tau        N m       RMS of the controller torque τ
+        max_tau        N m       max_k |τ_j,k|
+        int_tau2       N² m² s   ∫ ‖τ‖² dt
+        tv_u           N m       Σ_k |u_k − u_{k−1}|, chattering of the command
+        rms_est_error  N m       RMS of f̂ − f (controllers with an estimate)
+        n_samples      –         N+1, the recorded samples
+        ============== ========= ====================================================
+
+        ``theta_error_final`` (adaptive, composite: ‖θ̂ − θ‖ at T, mixed units) and, for
+        ``state_feedback``, ``gain_K`` and ``closed_loop_poles`` appear where they apply.
 
     Raises
     ------

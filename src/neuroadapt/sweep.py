@@ -1,5 +1,10 @@
 """Monte Carlo robustness sweeps: many sampled scenarios × several controllers.
 
+``neuroadapt.sweep("deadzone.toml", out="sweep-deadzone")`` (:func:`sweep`, the module
+itself is callable) runs or resumes one and returns a :class:`SweepResult` (the samples
+and the summary as DataFrames); ``neuroadapt sweep FILE`` calls the same function.  It
+needs the ``sweep`` extra: ``pip install "neuroadapt[sweep]"``.
+
 A sweep file (TOML) names a base scenario, the controllers to compare, the number of
 samples, a seed and distributions over dotted scenario fields (:mod:`neuroadapt.sampling`)::
 
@@ -55,11 +60,12 @@ import numpy as np
 from pydantic import Field, TypeAdapter, ValidationError, field_validator, model_validator
 
 from . import __version__, sampling
+from ._base import BaseSpec
 from ._config import Config
 from ._kernels import _source_hash
 from .controllers import KINDS
-from .errors import ScenarioError, SimulationDiverged
-from .scenario import PRESETS, Scenario, preset, read_toml
+from .errors import ScenarioError, SimulationDiverged, did_you_mean
+from .scenario import Scenario, read_toml
 from .simulate import simulate, simulate_batch
 
 FORMAT = 1
@@ -75,22 +81,6 @@ _ADAPTER = TypeAdapter(list[sampling.Param])
 
 
 # ---- definition ---------------------------------------------------------------------
-class BaseSpec(Config):
-    """The nominal scenario: a preset or a scenario file, plus dotted-path overrides."""
-
-    preset: str | None = Field(None, description="Preset name (see neuroadapt.presets()).")
-    file: str | None = Field(None, description="Scenario TOML file, relative to the sweep file.")
-    overrides: dict[str, Any] = Field({}, description="Dotted field path -> value.")
-
-    @model_validator(mode="after")
-    def _one(self):
-        if (self.preset is None) == (self.file is None):
-            raise ValueError("give exactly one of base.preset and base.file")
-        if self.preset is not None and self.preset not in PRESETS:
-            raise ValueError(f"base.preset = {self.preset!r} does not exist (allowed: {', '.join(PRESETS)})")
-        return self
-
-
 def _check_bracket(v):
     if v is not None and not (len(v) == 2 and 0 < v[0] < v[1]):
         raise ValueError(f"effort_bracket = {v} must be [lo, hi] with 0 < lo < hi")
@@ -116,7 +106,8 @@ class ControllerSpec(Config):
     @classmethod
     def _kind(cls, v):
         if v not in KINDS:
-            raise ValueError(f"controller kind {v!r} does not exist (allowed: {', '.join(KINDS)})")
+            raise ValueError(f"controller kind {v!r} does not exist{did_you_mean(v, KINDS)} "
+                             f"(allowed: {', '.join(KINDS)})")
         return v
 
     @property
@@ -175,9 +166,7 @@ def from_dict(data: dict, source: str = "sweep") -> SweepDef:
     try:
         return SweepDef.model_validate(data)
     except ValidationError as err:
-        e = ScenarioError.from_validation(err)
-        raise ScenarioError(str(e).replace("invalid scenario:", f"invalid sweep file {source}:", 1),
-                            e.problems) from None
+        raise ScenarioError.from_validation(err, model=SweepDef, what=f"sweep file {source}") from None
 
 
 # ---- plan: resolved bases, hash -----------------------------------------------------
@@ -217,16 +206,8 @@ def _base_scenario(d: SweepDef, folder: Path | None, c: ControllerSpec) -> Scena
     variant = c.variant or (d.variant if c.kind in ("slnn", "mlnn") else None)
     if variant is not None and c.kind not in ("slnn", "mlnn"):
         raise ScenarioError(f"controller {c.name!r}: variant applies to slnn and mlnn only, not to {c.kind!r}")
-    if d.base.preset is not None:
-        s = preset(d.base.preset, controller=c.kind, variant=variant)
-    else:
-        f = Path(d.base.file)
-        if not f.is_absolute() and folder is not None:
-            f = folder / f
-        data = Scenario.from_toml(f).to_dict()
-        data["controller"] = {"kind": c.kind, **({"variant": variant} if variant else {})}
-        s = Scenario.from_dict(data)
-    return s.with_overrides(d.base.overrides).with_overrides(c.overrides)
+    s = d.base.scenario(folder, c.kind, variant)
+    return s.with_overrides(c.overrides)
 
 
 def _digest(d: SweepDef, bases: dict[str, Scenario]) -> str:
@@ -642,3 +623,88 @@ def replay(out: str | Path, index: int, label: str | None = None) -> list[dict]:
         res.append({"controller": lb, "scenario": scen[lb], "result": r, "status": status, "t_diverged": t_div,
                     "replayed": cols, "stored": row, "identical": identical})
     return res
+
+
+# ---- the Python API: neuroadapt.sweep(...) ----------------------------------------------
+@dataclass(frozen=True)
+class SweepResult:
+    """The outcome of :func:`sweep`.
+
+    Attributes
+    ----------
+    out : Path
+        The sweep folder (``samples.parquet``, ``sweep.json``, ``parts/`` and, with
+        ``report``, ``summary.csv``, ``report.html``, ``figures/``).
+    plan : Plan
+        The resolved sweep (base scenario per controller label, effort scales).
+    samples : pandas.DataFrame
+        One row per sample × controller: inputs ``in:<path>``, ``status``, every metric.
+    """
+
+    out: Path
+    plan: Plan
+    samples: Any
+
+    @property
+    def summary(self):
+        """Per controller × metric: n, divergence rate, mean, std, median, 5 / 95 % quantiles,
+        worst (:func:`neuroadapt.sweep_report.summary`)."""
+        from .sweep_report import summary
+
+        return summary(self.samples, self.plan.labels)
+
+    @property
+    def degradation(self) -> list[dict]:
+        """Where each controller's median ISE first exceeds 2 × its nominal value along each
+        swept field (:func:`neuroadapt.sweep_report.degradation`)."""
+        from .sweep_report import degradation
+
+        return degradation(self.plan, self.samples)
+
+
+def sweep(source: str | Path | dict | SweepDef, out: str | Path | None = None, scheduler: str | None = None,
+          workers: int | None = None, progress: bool = False, report: bool = True) -> SweepResult:
+    """Run (or resume) a Monte Carlo sweep; ``neuroadapt sweep FILE`` calls this.
+
+    Parameters
+    ----------
+    source : path, dict or SweepDef
+        A sweep file (TOML; its format: this module's docstring and the README), the same
+        as a dict, or a validated definition.
+    out : path, optional
+        Output folder (default ``sweep-NAME``); a rerun on the same folder resumes.
+    scheduler, workers, progress, report
+        As in :func:`run`.
+
+    Returns
+    -------
+    SweepResult
+        ``.samples`` (DataFrame, one row per sample × controller), ``.summary``
+        (DataFrame), ``.degradation``, ``.plan``, ``.out``.
+
+    Raises
+    ------
+    ScenarioError
+        A bad sweep file, or the ``sweep`` extra is not installed
+        (``pip install "neuroadapt[sweep]"``).
+    """
+    from ._extras import require
+
+    require("sweep", "neuroadapt sweep")
+    folder = None
+    if isinstance(source, SweepDef):
+        d = source
+    elif isinstance(source, dict):
+        d = from_dict(source)
+    else:
+        d, folder = load(source)
+    out = Path(out) if out is not None else Path(f"sweep-{d.name}")
+    run(d, out, folder=folder, scheduler=scheduler, workers=workers, progress=progress, report=report)
+    import pandas as pd
+
+    return SweepResult(out, load_plan(out), pd.read_parquet(out / SAMPLES))
+
+
+from ._extras import callable_module  # noqa: E402  (the module itself is neuroadapt.sweep(...))
+
+callable_module(__name__, sweep)

@@ -47,6 +47,132 @@ def summary(df, labels: list[str]):
     return pd.DataFrame(rows, columns=["controller", "metric", *_STATS])
 
 
+#: Degradation: a controller "breaks" where its median metric first exceeds this many
+#: times its nominal value (:func:`degradation`).
+DEGRADATION_FACTOR = 2.0
+
+
+def _numeric_values(values) -> bool:
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+
+
+def degradation(plan, df, metric: str = "ise", factor: float = DEGRADATION_FACTOR, bins: int = 6) -> list[dict]:
+    """Where each controller degrades along each swept field, from the samples.
+
+    Along a swept field x (a numeric grid of >= 3 values; without one, every numeric
+    random field, cut into ``bins`` quantile bins), with the samples grouped by the
+    categorical swept fields g (grid or choice parameters of at most 4 values, e.g.
+    ``actuator.inverse.enabled``), let m(x, g) be the controller's median ``metric``
+    over the samples at level x (diverged samples count as +∞).  The nominal value m₀ is
+    m at the level nearest the base scenario's x, in the group of the base scenario's
+    values of g.  The breaking level is the first level beyond the base value (walking
+    away from it, on each side that has levels) with m(x, g) > ``factor`` · m₀.
+
+    Returns
+    -------
+    list of dict
+        One per field × controller × group × side: ``field``, ``controller``, ``group``
+        (dict path → value), ``side`` (``"above"`` / ``"below"`` the base value),
+        ``base`` (the base value of x), ``nominal`` (m₀), ``level`` (the breaking level,
+        or None if m stays within ``factor`` · m₀), ``ratio`` (m / m₀ there, or the largest
+        ratio on that side), ``at`` (the level of that ratio).
+    """
+    from .sampling import Choice, Grid, _get
+
+    params = plan.definition.params
+    cat = [p for p in params if isinstance(p, (Grid, Choice)) and len(p.values) <= 4
+           and not (isinstance(p, Grid) and len(p.values) >= 3 and _numeric_values(p.values))]
+    grid = [p for p in params if isinstance(p, Grid) and len(p.values) >= 3 and _numeric_values(p.values)
+            and p.mode == "absolute" and not p.per_entry]
+    fields = grid or [p for p in params if not isinstance(p, (Grid, Choice)) and p.mode == "absolute"
+                      and not p.per_entry]
+    out = []
+    for p in fields:
+        col = f"in:{p.path}"
+        if col not in df.columns or df[col].nunique() < 2:
+            continue
+        x = df[col].to_numpy(dtype=float)
+        if isinstance(p, Grid):
+            level = x
+        else:  # quantile bins, each represented by the median x in it
+            edges = np.unique(np.quantile(x, np.linspace(0, 1, bins + 1)))
+            idx = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, len(edges) - 2)
+            centres = np.array([np.median(x[idx == k]) if (idx == k).any() else np.nan
+                                for k in range(len(edges) - 1)])
+            level = centres[idx]
+        y = np.where(df["status"].to_numpy() == "ok", df[metric].to_numpy(dtype=float), np.inf)
+        for lb in plan.labels:
+            base_data = plan.bases[lb].to_dict()
+            bx = _get(base_data, p.path)
+            sel = (df["controller"] == lb).to_numpy()
+            gcols = [f"in:{q.path}" for q in cat if f"in:{q.path}" in df.columns]
+            groups = df.loc[sel, gcols].drop_duplicates().to_dict("records") if gcols else [{}]
+            base_group = {c: _get(base_data, c[3:]) for c in gcols}
+
+            def medians(g):
+                m = sel.copy()
+                for c, v in g.items():
+                    m &= (df[c] == v).to_numpy()
+                lv = np.unique(level[m])
+                return lv, np.array([np.median(y[m & (level == v)]) for v in lv])
+
+            nominal_group = base_group if base_group in groups else groups[0]
+            lv0, med0 = medians(nominal_group)
+            ref = float(lv0[0]) if bx is None else float(bx)
+            nominal = float(med0[np.argmin(np.abs(lv0 - ref))])
+            for g in groups:
+                lv, med = medians(g)
+                for side, keep in (("above", lv > ref), ("below", lv < ref)):
+                    if not keep.any():
+                        continue
+                    order = np.argsort(lv[keep]) if side == "above" else np.argsort(-lv[keep])
+                    lvs, meds = lv[keep][order], med[keep][order]
+                    ratio = meds / nominal if nominal > 0 else np.full(meds.shape, np.inf)
+                    hit = np.nonzero(ratio > factor)[0]
+                    j = int(hit[0]) if hit.size else int(np.argmax(ratio))
+                    out.append({"field": p.path, "controller": lb, "group": {c[3:]: v for c, v in g.items()},
+                                "side": side, "base": ref, "nominal": nominal,
+                                "level": float(lvs[j]) if hit.size else None,
+                                "ratio": float(ratio[j]), "at": float(lvs[j])})
+    return out
+
+
+def _v(v) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v).lower() if isinstance(v, bool) else str(v)
+
+
+def degradation_statement(items: list[dict], metric: str = "ise", factor: float = DEGRADATION_FACTOR) -> list[str]:
+    """:func:`degradation` in words: one sentence per swept field and side, the
+    controllers in the order in which they break (first the one that breaks at the level
+    closest to the base value)."""
+    out = []
+    keys = list(dict.fromkeys((it["field"], it["side"]) for it in items))
+    for field, side in keys:
+        sub = [it for it in items if it["field"] == field and it["side"] == side]
+        base = sub[0]["base"]
+        dist = (lambda it: abs(it["level"] - base) if it["level"] is not None else math.inf)
+        per = {}
+        for it in sub:
+            per.setdefault(it["controller"], []).append(it)
+        order = sorted(per, key=lambda lb: min(dist(it) for it in per[lb]))
+
+        def where(it):
+            g = ", ".join(f"{k} = {_v(v)}" for k, v in it["group"].items())
+            g = f" with {g}" if g else ""
+            if it["level"] is None:
+                return f"not within the swept range{g} (at most {it['ratio']:.2g} × at {_v(it['at'])})"
+            return f"at {_v(it['level'])}{g} ({it['ratio']:.2g} ×)"
+
+        parts = [f"{lb} " + ", ".join(where(it) for it in sorted(per[lb], key=dist)) for lb in order]
+        head = min(per[order[0]], key=dist)
+        lead = (f"{order[0]} degrades first, {where(head)}" if head["level"] is not None
+                else f"no controller's median exceeds {factor:g} × its nominal value")
+        out.append(f"Along `{field}` ({side} the base value {_v(base)}), median {metric.upper()} against "
+                   f"{factor:g} × its nominal value (the median at {_v(base)} in the base scenario's "
+                   f"configuration): {lead}. Each controller: " + "; ".join(parts) + ".")
+    return out
+
+
 def _g(v) -> str:
     return "[" + ", ".join(f"{x:.4g}" for x in v) + "]" if isinstance(v, list) else f"{v:.4g}"
 
@@ -202,7 +328,7 @@ def _save(fig, path: Path) -> None:
     os.replace(tmp, path)
 
 
-def blocks(plan, summ, figures: dict[str, str]) -> list:
+def blocks(plan, summ, figures: dict[str, str], degrade: list[str] | None = None) -> list:
     """The sweep's report section as blocks of :mod:`neuroadapt._report` (the
     reproduction report's renderer), figures given as paths relative to the report."""
     from ._report import Bullets, Heading, Image, Para, Table
@@ -225,6 +351,7 @@ def blocks(plan, summ, figures: dict[str, str]) -> list:
                  "Statistics over the samples that did not diverge; `worst` is the largest value."),
             Bullets(dists or ["no swept field (repeated nominal runs)"]),
             Para("**Unequal gains.** " + gains_statement(plan)),
+            *([Heading(3, "Where each controller degrades"), Bullets(degrade)] if degrade else []),
             Table(rows, ["controller", "metric", *_STATS]),
             *[Image(path, captions.get(Path(path).name, Path(path).name)) for path in figures.values()]]
 
@@ -252,7 +379,8 @@ def write_outputs(plan, df, out: Path) -> dict[str, Path]:
         paths[name] = figdir / name
         _save(fig, paths[name])
         figures[name] = f"figures/{name}"
-    bl = blocks(plan, summ, figures)
+    degrade = degradation_statement(degradation(plan, df)) if "ise" in df.columns else []
+    bl = blocks(plan, summ, figures, degrade)
     _write_text(paths["summary.md"], to_markdown(bl))
     _write_text(paths["report.html"], to_html(bl, out, f"Sweep {plan.definition.name}"))
     return paths

@@ -1,6 +1,10 @@
 """Automatic gain tuning with Optuna: the objective, constraints and a resumable study.
 
-The tune file (its format: :mod:`neuroadapt.tune_spec`) is loaded with :func:`load`.
+``neuroadapt.tune("pid-1link.toml", out="tune-pid")`` (:func:`tune`, the module itself is
+callable) runs or continues a study and writes its report, returning a :class:`TuneResult`;
+``neuroadapt tune FILE`` calls the same function.  It needs the ``tune`` extra:
+``pip install "neuroadapt[tune]"``.  The tune file (its format:
+:mod:`neuroadapt.tune_spec`) is loaded with :func:`load`.
 
 The objective of one scenario ``s`` with metrics ``m(s)`` is
 
@@ -25,6 +29,7 @@ import os
 import socket
 import time
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Literal
 
@@ -454,3 +459,139 @@ def summary(t: Tuning, scenario: Scenario) -> dict:
                 h[k] = {"mean": float(v.mean()), "std": float(v.std()), "q90": float(np.quantile(v, 0.9))}
         out["holdout"] = h
     return out
+
+
+# ---- the Python API: neuroadapt.tune(...) -----------------------------------------------
+#: The files a finished tuning writes into its folder.
+OUTPUTS = ("best.toml", "trials.csv", "summary.json", "history.png", "importance.png", "report.md", "report.html")
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """The outcome of :func:`tune`.
+
+    Attributes
+    ----------
+    tuning : Tuning
+        The tune file, resolved (base scenario, search space).
+    study : optuna.Study
+        The study (``out/study.db`` unless another storage was given).
+    out : Path
+        The output folder.
+    report : dict or None
+        With ``report``: the summary written to ``summary.json`` (best trial, before /
+        after on the nominal scenario and the held-out set).
+    """
+
+    tuning: Tuning
+    study: Any
+    out: Path
+    report: dict | None
+
+    @property
+    def best(self) -> Scenario:
+        """The base scenario with the best trial's gains."""
+        return best(self.tuning, self.study)[0]
+
+    @property
+    def trials(self):
+        """One row per trial (number, state, value, gains, failure reason) as a DataFrame."""
+        import pandas as pd
+
+        from .tune_report import trial_rows
+
+        return pd.DataFrame(trial_rows(self.study))
+
+
+def _write_report(t: Tuning, study, out: Path) -> dict:
+    """Write :data:`OUTPUTS` into a temporary folder inside ``out``, then move each into
+    ``out`` (a failed report leaves the earlier files as they were)."""
+    import shutil
+    import tempfile
+
+    from . import tune_report
+
+    tmp = Path(tempfile.mkdtemp(prefix=".report.tmp-", dir=out))
+    try:
+        summ = tune_report.write(t, study, tmp)
+        for name in OUTPUTS:
+            if (tmp / name).exists():
+                os.replace(tmp / name, out / name)
+            elif (out / name).exists():  # e.g. an importance figure from an earlier run
+                (out / name).unlink()
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return summ
+
+
+def tune(source: str | Path | dict | Tuning, out: str | Path | None = None, trials: int | None = None,
+         storage: str | None = None, study: str | None = None, report: bool = True,
+         on_trial: Callable[[Any, Any], None] | None = None) -> TuneResult:
+    """Tune controller gains from a tune file; ``neuroadapt tune FILE`` calls this.
+
+    Parameters
+    ----------
+    source : path, dict or Tuning
+        A tune file (TOML, format in :mod:`neuroadapt.tune_spec` and docs/tuning.md), the
+        same as a dict, or a resolved :class:`Tuning`.
+    out : path, optional
+        Output folder (default ``tune-<file stem>``); holds the SQLite study unless
+        ``storage`` is given.  Rerunning continues the study.
+    trials : int, optional
+        Counted trials the study should hold (default: the file's ``study.trials``).
+    storage : str, optional
+        Optuna storage URL, e.g. ``postgresql://user:pass@host:5432/db`` (needs the
+        ``postgres`` extra).
+    study : str, optional
+        Study name (default: the file's ``study.name``, else its stem).
+    report : bool
+        Write ``best.toml``, ``trials.csv``, the figures and ``report.md`` / ``.html``.
+    on_trial : callable, optional
+        Called as ``on_trial(study, trial)`` after each trial (progress display).
+
+    Raises
+    ------
+    TuneFileError
+        A bad tune file, or the ``tune`` extra is not installed
+        (``pip install "neuroadapt[tune]"``).
+    """
+    import shutil
+
+    from ._extras import require
+
+    require("tune", "neuroadapt tune")
+    if storage is not None and storage.startswith(("postgresql", "postgres:")):
+        require("postgres", "neuroadapt tune --storage postgresql://…")
+    if isinstance(source, Tuning):
+        t = source
+    elif isinstance(source, dict):
+        t = from_dict(source)
+    else:
+        t = load(source)
+    if trials is not None and trials < 1:
+        raise TuneFileError(f"--trials = {trials}: must be >= 1")
+    out_dir = Path(out) if out is not None else Path(f"tune-{t.name}")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise TuneFileError(f"--out {str(out_dir)!r} exists and is not a folder")
+    created = not out_dir.exists()
+    if storage is None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        url = default_storage(out_dir)
+    else:
+        url = storage
+    try:
+        st = optimize(t, url, trials, study or t.study_name, on_trial=on_trial)
+    except TuneFileError:
+        if created and storage is not None:
+            shutil.rmtree(out_dir, ignore_errors=True)
+        raise
+    summ = None
+    if report:
+        out_dir.mkdir(parents=True, exist_ok=True)
+        summ = _write_report(t, st, out_dir)
+    return TuneResult(t, st, out_dir, summ)
+
+
+from ._extras import callable_module  # noqa: E402  (the module itself is neuroadapt.tune(...))
+
+callable_module(__name__, tune)

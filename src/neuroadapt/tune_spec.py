@@ -3,10 +3,11 @@
 A *tune file* (TOML) names a base scenario, the gains to tune with their ranges, the
 objective, the constraints, an optional Monte Carlo set and the study settings::
 
-    [base]
-    scenario = "thesis-1link"          # a preset, or a scenario TOML (relative to this file)
-    controller = "pid"
-    set = { "controller.kp" = [0.3] }  # dotted-path overrides of the base scenario
+    controller = "pid"                 # the controller to tune (default: the base scenario's)
+
+    [base]                             # the same section as in a sweep file
+    preset = "thesis-1link"            # a preset, or: file = "arm.toml" (relative to this file)
+    overrides = { "controller.kp" = [0.3] }  # dotted-path overrides of the base scenario
 
     [[gain]]
     path = "controller.kp"             # a controller field
@@ -56,9 +57,10 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, ValidationError, model_validator
 
 from . import sampling
+from ._base import BaseSpec
 from ._config import Config
-from .errors import ScenarioError
-from .scenario import PRESETS, Scenario, preset, read_toml
+from .errors import ScenarioError, did_you_mean
+from .scenario import Scenario, read_toml
 
 ERRORS = ("ise", "iae", "itae")
 EFFORTS = ("none", "int_tau2", "rms_tau")
@@ -69,13 +71,6 @@ class TuneFileError(ScenarioError):
 
 
 # ---- the tune file ---------------------------------------------------------------------
-class Base(Config):
-    scenario: str = Field(description="A preset name or a scenario TOML path (relative to the tune file).")
-    controller: str | None = Field(None, description="Controller kind (default: the scenario's).")
-    variant: Literal["thesis", "corrected"] | None = Field(None, description="slnn / mlnn variant.")
-    set: dict[str, Any] = Field({}, description="Dotted-path overrides of the base scenario.")
-
-
 class Gain(Config):
     path: str = Field(description="Dotted controller field, e.g. controller.kp or controller.K.")
     low: float = Field(description="Lower end of the range.")
@@ -138,7 +133,9 @@ class Study(Config):
 class TuneSpec(Config):
     """A validated tune file."""
 
-    base: Base
+    controller: str | None = Field(None, description="Controller kind to tune (default: the base scenario's).")
+    variant: Literal["thesis", "corrected"] | None = Field(None, description="slnn / mlnn variant.")
+    base: BaseSpec
     gain: list[Gain] = Field(min_length=1, description="The gains to tune.")
     objective: Objective = Field(default_factory=Objective)
     constraints: Constraints = Field(default_factory=Constraints)
@@ -166,13 +163,8 @@ class TuneSpec(Config):
 
 
 def _error(err: ValidationError, source: str) -> TuneFileError:
-    lines = []
-    for e in err.errors(include_url=False):
-        loc = ".".join(str(p) for p in e["loc"]) or "(tune file)"
-        shown = repr(e.get("input"))
-        shown = shown if len(shown) <= 80 else shown[:77] + "..."
-        lines.append(f"field '{loc}': {e['msg']} (got {shown})")
-    return TuneFileError(f"invalid tune file {source}:\n  " + "\n  ".join(lines))
+    e = ScenarioError.from_validation(err, model=TuneSpec, what=f"tune file {source}")
+    return TuneFileError(str(e), e.problems)
 
 
 @dataclass(frozen=True)
@@ -209,7 +201,7 @@ def from_dict(data: dict, source: str = "(dict)", root: Path | None = None, name
         spec = TuneSpec.model_validate(data)
     except ValidationError as err:
         raise _error(err, source) from None
-    base = _base_scenario(spec.base, source, root)
+    base = _base_scenario(spec, source, root)
     params = _search_space(spec, base, source)
     if spec.monte_carlo is not None:
         try:
@@ -226,25 +218,15 @@ def load(path: str | Path) -> Tuning:
     return from_dict(data, str(path), path.parent, path.stem)
 
 
-def _base_scenario(b: Base, source: str, root: Path | None) -> Scenario:
+def _base_scenario(spec: TuneSpec, source: str, root: Path | None) -> Scenario:
+    if spec.controller is not None:
+        from .controllers import KINDS
+
+        if spec.controller not in KINDS:
+            raise TuneFileError(f"invalid tune file {source}: field 'controller': {spec.controller!r} does not "
+                                f"exist{did_you_mean(spec.controller, KINDS)}; allowed: {', '.join(KINDS)}")
     try:
-        if b.scenario in PRESETS:
-            s = preset(b.scenario, controller=b.controller, variant=b.variant)
-        else:
-            p = Path(b.scenario)
-            if not p.is_absolute() and root is not None:
-                p = root / p
-            if not p.exists():
-                raise ScenarioError(f"base.scenario = {b.scenario!r} is neither a preset "
-                                    f"({', '.join(PRESETS)}) nor an existing file")
-            s = Scenario.from_toml(p)
-            over: dict[str, Any] = {}
-            if b.controller is not None and b.controller != s.controller.kind:
-                over["controller.kind"] = b.controller
-            if b.variant is not None:
-                over["controller.variant"] = b.variant
-            s = s.with_overrides(over)
-        return s.with_overrides(b.set)
+        return spec.base.scenario(root, spec.controller, spec.variant)
     except ScenarioError as err:
         raise TuneFileError(f"invalid tune file {source}: base scenario: {err}") from None
 
@@ -258,7 +240,8 @@ def _search_space(spec: TuneSpec, base: Scenario, source: str) -> tuple[SearchPa
         head, _, field = g.path.partition(".")
         if head != "controller" or field not in fields or field in ("kind", "variant"):
             numeric = [f for f, info in fields.items() if _numeric(getattr(c, f))]
-            raise TuneFileError(f"{where}: {g.path!r} is not a gain of controller {c.kind!r} "
+            raise TuneFileError(f"{where}: {g.path!r} is not a gain of controller {c.kind!r}"
+                                f"{did_you_mean(g.path, ['controller.' + f for f in numeric])} "
                                 f"(allowed: {', '.join('controller.' + f for f in numeric)})")
         value = getattr(c, field)
         if not _numeric(value):

@@ -23,5 +23,20 @@ for _name in _MODULES:
     _mod.register(app)
 
 
+def _version(value: bool) -> None:
+    if value:
+        from .. import __version__
+
+        typer.echo(f"neuroadapt {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                          help="Print the version and exit.")) -> None:
+    """Simulate, compare, tune and stress-test adaptive and neuroadaptive controllers for
+    manipulators with input deadzone."""
+
+
 def main() -> None:
     app()

@@ -16,7 +16,7 @@ from rich.console import Console
 from rich.markup import escape
 
 from ..errors import ScenarioError, SimulationDiverged
-from ..scenario import PRESETS, Scenario, preset
+from ..scenario import Scenario, load
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -48,13 +48,7 @@ def parse_sets(items: list[str] | None) -> dict[str, Any]:
 
 def load_scenario(spec: str, sets: list[str] | None = None) -> Scenario:
     """A preset name (``thesis-2link``) or a TOML file, with ``--set`` overrides."""
-    overrides = parse_sets(sets)
-    if spec in PRESETS:
-        return preset(spec, overrides=overrides)
-    path = Path(spec)
-    if not path.exists():
-        raise ScenarioError(f"{spec!r} is neither a preset ({', '.join(PRESETS)}) nor an existing file")
-    return Scenario.from_toml(path).with_overrides(overrides)
+    return load(spec, parse_sets(sets))
 
 
 @contextlib.contextmanager

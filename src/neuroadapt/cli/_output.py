@@ -13,15 +13,10 @@ from typing import TYPE_CHECKING
 from rich.markup import escape
 from rich.table import Table
 
+from ..metrics import UNITS as METRIC_UNITS  # one table of units, in the core
+
 if TYPE_CHECKING:  # pragma: no cover
     from ..simulate import Result
-
-#: Unit of each metric (SPEC §6); ``raw_*`` are sample sums without dt.
-METRIC_UNITS = {
-    "ise": "rad² s", "iae": "rad s", "itae": "rad s²", "raw_ise": "rad²", "raw_iae": "rad", "raw_itae": "rad s",
-    "rms_e": "rad", "rms_r": "rad/s", "max_e": "rad", "rms_tau": "N m", "max_tau": "N m",
-    "int_tau2": "N² m² s", "tv_u": "N m", "rms_est_error": "N m", "theta_error_final": "mixed",
-}
 
 #: The columns of the comparison table, in order.
 COMPARE_COLUMNS = ("ise", "iae", "itae", "rms_e", "raw_ise", "raw_iae", "raw_itae", "rms_tau", "max_tau",

@@ -93,77 +93,6 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None,
             console.print(f"wrote {out}/: scenario.toml, metrics.json, timeseries.parquet, figures/")
 
 
-def _parse_controllers(text: str) -> list[tuple[str, str | None]]:
-    """``"pid,mlnn:corrected"`` → ``[("pid", None), ("mlnn", "corrected")]``."""
-    from ..controllers import KINDS
-    from ..errors import ScenarioError
-
-    out = []
-    for item in (x.strip() for x in text.split(",")):
-        if not item:
-            continue
-        kind, _, variant = item.partition(":")
-        if kind not in KINDS:
-            raise ScenarioError(f"--controllers: controller {kind!r} does not exist (allowed: {', '.join(KINDS)})")
-        if variant and kind not in _NN:
-            raise ScenarioError(f"--controllers: {item!r}: a variant applies to slnn and mlnn only")
-        if variant and variant not in ("thesis", "corrected"):
-            raise ScenarioError(f"--controllers: {item!r}: variant {variant!r} does not exist "
-                                "(allowed: thesis, corrected)")
-        out.append((kind, variant or None))
-    if not out:
-        raise ScenarioError("--controllers: give at least one controller, e.g. pid,adaptive,slnn,mlnn")
-    if len(set(out)) != len(out):
-        raise ScenarioError(f"--controllers: {text!r} names a controller twice")
-    return out
-
-
-def compare_scenarios(spec: str, controllers: list[tuple[str, str | None]], sets: list[str] | None):
-    """The scenario of ``spec`` under each controller, keyed by label ``kind[/variant]``.
-
-    ``--set controller.FIELD=…`` applies to each controller that has FIELD (a field no
-    listed controller has is an error); every other ``--set`` applies to all.
-    """
-    from ..controllers import KINDS
-    from ..errors import ScenarioError
-    from ..scenario import Scenario
-
-    over = parse_sets(sets)
-    ctl_over = {k: v for k, v in over.items() if k.startswith("controller.")}
-    if "controller.kind" in ctl_over:
-        raise ScenarioError("--set controller.kind: use --controllers to choose the controllers")
-    for key in ctl_over:
-        field = key.split(".")[1]
-        if not any(field in KINDS[k].model_fields for k, _ in controllers):
-            allowed = sorted({f for k, _ in controllers for f in KINDS[k].model_fields} - {"kind"})
-            raise ScenarioError(f"--set {key}: no controller in {', '.join(k for k, _ in controllers)} has a field "
-                                f"{field!r} (allowed: {', '.join(allowed)})")
-    base = load_scenario(spec).with_overrides({k: v for k, v in over.items() if k not in ctl_over})
-    base_variant = getattr(base.controller, "variant", None)
-    root = base.name.split("/")[0]
-    out = {}
-    for kind, variant in controllers:
-        data = base.to_dict()
-        if base.controller.kind == kind:
-            c = dict(data["controller"])  # the file's own gains for its own controller
-        else:
-            c = {"kind": kind}
-            if kind in _NN and base_variant is not None:
-                c["variant"] = base_variant
-            if base.controller.period is not None:  # the hardware's sample period, for every law
-                c["period"] = base.controller.period
-        if variant is not None:
-            c["variant"] = variant
-        data["controller"] = c
-        mine = {k: v for k, v in ctl_over.items() if k.split(".")[1] in KINDS[kind].model_fields}
-        s = Scenario.from_dict(data).with_overrides(mine)
-        label = kind + (f"/{s.controller.variant}" if kind in _NN else "")
-        if label in out:
-            raise ScenarioError(f"--controllers: {label} appears twice")
-        out[label] = s.with_overrides({"name": f"{root}/{label}"})
-    return out
-
-
 def compare(spec: SpecArg,
             controllers: Annotated[str, typer.Option(
                 "--controllers", "-c", help="Comma-separated kinds, each optionally KIND:VARIANT "
@@ -176,36 +105,27 @@ def compare(spec: SpecArg,
     """Run the same scenario under several controllers and tabulate error and effort."""
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from .. import effort
-    from ..errors import SimulationDiverged
-    from ..simulate import simulate
+    from ..comparison import compare as _compare
     from ._output import compare_csv, compare_markdown, compare_rows, compare_table, gain_note
 
     with handle_errors():
-        scenarios = compare_scenarios(spec, _parse_controllers(controllers), sets)
-        if match_effort is not None and not match_effort > 0:
-            echo_error(f"--match-effort = {match_effort:g}: the target RMS torque must be > 0 N m")
-        results, scales = {}, ({} if match_effort is not None else None)
+        over = parse_sets(sets)
         columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                    TimeElapsedColumn())
         with Progress(*columns, console=err_console, transient=True) as progress:
-            task = progress.add_task("compare", total=len(scenarios))
-            for label, s in scenarios.items():
-                try:
-                    if scales is not None:
-                        progress.update(task, description=f"{label}: matching RMS τ = {match_effort:g} N m")
-                        s, scales[label] = effort.match_effort(s, match_effort)
-                        scenarios[label] = s
-                    progress.update(task, description=f"{label}: simulating")
-                    results[label] = simulate(s)
-                except SimulationDiverged as err:
-                    raise _labelled(err, label) from None
-                progress.advance(task)
+            task = progress.add_task("compare", total=None)
+
+            def on_step(label: str, stage: str) -> None:
+                if stage == "done":
+                    progress.advance(task)
+                else:
+                    what = f"matching RMS τ = {match_effort:g} N m" if stage == "matching" else stage
+                    progress.update(task, description=f"{label}: {what}")
+
+            cmp = _compare(spec, controllers, over, match_effort, on_step=on_step)
+        scenarios, results, scales, title = cmp.scenarios, cmp.results, cmp.effort, cmp.title
         metrics = {k: r.metrics for k, r in results.items()}
         rows = compare_rows(metrics, scales)
-        first = next(iter(scenarios.values()))
-        title = (f"{first.name.split('/')[0]}: {first.simulation.horizon:g} s, dt = {first.simulation.dt:g} s"
-                 + (f", effort-matched to RMS τ = {match_effort:g} N m" if scales is not None else ""))
         note = gain_note(scenarios, matched=scales is not None)
         if out is not None:
             with err_console.status(f"writing {out}"), _writing(out) as tmp:
@@ -230,15 +150,6 @@ def compare(spec: SpecArg,
             console.print(note, highlight=False, soft_wrap=True)
         if out is not None:
             console.print(f"wrote {out}/: comparison.md, comparison.csv, metrics.json, scenarios/, figures/")
-
-
-def _labelled(err, label: str):
-    """The divergence error of one controller of a comparison, its label in the message."""
-    from ..errors import SimulationDiverged
-
-    new = SimulationDiverged(err.t, err.state, err.bound)
-    new.args = (f"{label}: {err}",)
-    return new
 
 
 def presets(as_json: Annotated[bool, typer.Option("--json", help="Print as JSON.")] = False) -> None:
@@ -305,6 +216,11 @@ def controllers(name: Annotated[Optional[str], typer.Argument(help="Show this co
                           highlight=False, soft_wrap=True)
 
 
+def escape_comment(text: str) -> str:
+    """One line of text, safe inside a TOML comment."""
+    return " ".join(text.split())
+
+
 scenario_app = typer.Typer(no_args_is_help=True, help="Inspect scenario files and presets.")
 
 
@@ -313,10 +229,14 @@ def scenario_show(spec: SpecArg,
                   controller: Annotated[Optional[str], typer.Option(help="Replace the controller kind.")] = None,
                   variant: Annotated[Optional[str], typer.Option(help="thesis or corrected (slnn, mlnn).")] = None,
                   sets: SetOpt = None) -> None:
-    """Print a preset (or a scenario file) fully resolved as TOML, loadable as it is."""
+    """Print a preset (or a scenario file) as a complete TOML file: every field with its
+    value (defaults such as the path's offset and the initial state written out), loadable
+    as it is; fields that are unset (no encoder, a continuous-time law, …) as comments."""
     with handle_errors():
-        s = _scenario(spec, controller, variant, sets)
-        sys.stdout.write(s.to_toml())
+        s = _scenario(spec, controller, variant, sets).resolved()
+        unset = s.unset_fields()
+        tail = "".join(f"# {path}: unset. {escape_comment(text)}\n" for path, text in unset.items())
+        sys.stdout.write(s.to_toml() + ("\n# Unset fields (add a value to use one):\n" + tail if tail else ""))
 
 
 @scenario_app.command("check")

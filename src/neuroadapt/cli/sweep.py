@@ -45,12 +45,8 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
     from .. import sweep as sw
 
     with handle_errors():
-        d, folder = sw.load(sweep_file)
-        out = out if out is not None else Path(f"sweep-{d.name}")
-        sw.run(d, out, folder=folder, scheduler=scheduler, workers=workers, progress=progress)
-        import pandas as pd
-
-        summ = pd.read_csv(out / "summary.csv")
+        res = sw.sweep(sweep_file, out, scheduler=scheduler, workers=workers, progress=progress)
+        d, out, summ = res.plan.definition, res.out, res.summary
     from rich.table import Table
 
     t = Table(title=f"sweep {d.name}: {d.samples} samples (over those not diverged)")
@@ -66,6 +62,10 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
         rate = sub["divergence_rate"].iloc[0] if len(sub) else float("nan")
         t.add_row(str(lb), *cells, f"{rate:.1%}")
     console.print(t)
+    from ..sweep_report import degradation_statement
+
+    for line in degradation_statement(res.degradation):
+        console.print(line, highlight=False, soft_wrap=True)
     console.print(f"wrote {out}/: samples.parquet, summary.csv, summary.md, report.html, figures/")
 
 
@@ -82,6 +82,9 @@ def replay(directory: Annotated[Path, typer.Argument(metavar="DIR", help="A swee
     from ..errors import ScenarioError
 
     with handle_errors():
+        from .._extras import require
+
+        require("sweep", "neuroadapt sweep")
         if save_scenario is not None and controller is None:
             raise ScenarioError("--save-scenario needs --controller (one scenario per file)")
         items = sw.replay(directory, sample_id, controller)
