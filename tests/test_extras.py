@@ -68,8 +68,10 @@ def test_run_compare_reproduce_path_without_optional_packages(tmp_path):
                               "--set", "simulation.horizon=0.05", "--set", "simulation.dt=1e-3"])
     sweep = runner.invoke(app, ["sweep", "{sweep_file}", "--out", "o"])
     tune = runner.invoke(app, ["tune", "{tune_file}", "--out", "t"])
+    bench = runner.invoke(app, ["bench", "--short"])
     print(json.dumps({{"loaded": loaded, "ise": ise, "rows": list(cmp.metrics.index), "run": run.exit_code,
-                      "sweep": [sweep.exit_code, sweep.stderr], "tune": [tune.exit_code, tune.stderr]}}))
+                      "sweep": [sweep.exit_code, sweep.stderr], "tune": [tune.exit_code, tune.stderr],
+                      "bench": [bench.exit_code, bench.stderr]}}))
     """
     sweep_file = ROOT / "examples" / "sweeps" / "deadzone.toml"
     tune_file = ROOT / "examples" / "tune" / "pid-1link.toml"
@@ -78,7 +80,7 @@ def test_run_compare_reproduce_path_without_optional_packages(tmp_path):
     out = json.loads(p.stdout.strip().splitlines()[-1])
     assert out["loaded"] == []
     assert out["ise"] > 0 and out["rows"] == ["pid", "adaptive"] and out["run"] == 0
-    for cmd, extra in (("sweep", "sweep"), ("tune", "tune")):
+    for cmd, extra in (("sweep", "sweep"), ("tune", "tune"), ("bench", "bench")):
         code_, text = out[cmd]
         assert code_ == 2, text
         assert f'pip install "neuroadapt[{extra}]"' in text, text

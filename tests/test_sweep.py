@@ -392,5 +392,5 @@ def test_degradation_along_a_swept_field():
     assert got[("mlnn", True)]["level"] is None and got[("mlnn", True)]["at"] == 4.0
     assert got[("mlnn", True)]["ratio"] == pytest.approx(1.4 / 1.035)
     text = " ".join(sweep_report.degradation_statement(items))
-    assert "pid degrades first, at 2 with actuator.inverse.enabled = true" in text
+    assert "pid degrades first, at 2 N m with actuator.inverse.enabled = true" in text
     assert "mlnn not within the swept range" in text

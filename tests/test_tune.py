@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -337,3 +338,13 @@ def test_tune_and_sweep_files_share_the_base_section(tmp_path):
         assert sweep.plan(d, folder).bases["pid"] == t.base
         assert t.base.controller.kp == [0.5] and t.base.simulation.horizon == 3.0
     assert t.base.plant.J == 0.05  # the file's plant
+
+
+def test_example_tune_files_are_valid():
+    """The examples use the one base-section syntax and load as written."""
+    root = Path(__file__).resolve().parents[1] / "examples" / "tune"
+    expected = {"pid-1link": ("pid", "thesis-1link"), "mlnn-robust": ("mlnn", "thesis-2link")}
+    for stem, (kind, preset) in expected.items():
+        t = T.load(root / f"{stem}.toml")
+        assert t.base.controller.kind == kind and t.base.name.startswith(preset)
+        assert t.base.simulation.dt == 1e-3

@@ -18,6 +18,7 @@ EXTRAS: dict[str, tuple[str, ...]] = {
     "sweep": ("dask", "distributed"),
     "tune": ("optuna", "cmaes"),
     "postgres": ("psycopg2",),
+    "bench": ("control",),
 }
 
 

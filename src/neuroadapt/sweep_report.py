@@ -71,7 +71,7 @@ def degradation(plan, df, metric: str = "ise", factor: float = DEGRADATION_FACTO
     Returns
     -------
     list of dict
-        One per field × controller × group × side: ``field``, ``controller``, ``group``
+        One per field × controller × group × side: ``field`` (and its ``unit``), ``controller``, ``group``
         (dict path → value), ``side`` (``"above"`` / ``"below"`` the base value),
         ``base`` (the base value of x), ``nominal`` (m₀), ``level`` (the breaking level,
         or None if m stays within ``factor`` · m₀), ``ratio`` (m / m₀ there, or the largest
@@ -130,11 +130,26 @@ def degradation(plan, df, metric: str = "ise", factor: float = DEGRADATION_FACTO
                     ratio = meds / nominal if nominal > 0 else np.full(meds.shape, np.inf)
                     hit = np.nonzero(ratio > factor)[0]
                     j = int(hit[0]) if hit.size else int(np.argmax(ratio))
-                    out.append({"field": p.path, "controller": lb, "group": {c[3:]: v for c, v in g.items()},
+                    out.append({"field": p.path, "unit": _unit(plan.bases[lb], p.path), "controller": lb,
+                                "group": {c[3:]: v for c, v in g.items()},
                                 "side": side, "base": ref, "nominal": nominal,
                                 "level": float(lvs[j]) if hit.size else None,
                                 "ratio": float(ratio[j]), "at": float(lvs[j])})
     return out
+
+
+def _unit(scenario, path: str) -> str:
+    """The unit of a scenario field, from the ``[unit]`` at the end of its description ("" if none)."""
+    import re
+
+    model, field = scenario, None
+    for k in path.split("."):
+        field = type(model).model_fields.get(k) if hasattr(type(model), "model_fields") else None
+        if field is None:
+            return ""
+        model = getattr(model, k)
+    m = re.search(r"\[([^\]]+)\]\.?$", field.description or "")
+    return m.group(1) if m else ""
 
 
 def _v(v) -> str:
@@ -150,6 +165,7 @@ def degradation_statement(items: list[dict], metric: str = "ise", factor: float 
     for field, side in keys:
         sub = [it for it in items if it["field"] == field and it["side"] == side]
         base = sub[0]["base"]
+        unit = f" {sub[0]['unit']}" if sub[0].get("unit") else ""
         dist = (lambda it: abs(it["level"] - base) if it["level"] is not None else math.inf)
         per = {}
         for it in sub:
@@ -160,14 +176,14 @@ def degradation_statement(items: list[dict], metric: str = "ise", factor: float 
             g = ", ".join(f"{k} = {_v(v)}" for k, v in it["group"].items())
             g = f" with {g}" if g else ""
             if it["level"] is None:
-                return f"not within the swept range{g} (at most {it['ratio']:.2g} × at {_v(it['at'])})"
-            return f"at {_v(it['level'])}{g} ({it['ratio']:.2g} ×)"
+                return f"not within the swept range{g} (at most {it['ratio']:.3g} × at {_v(it['at'])}{unit})"
+            return f"at {_v(it['level'])}{unit}{g} ({it['ratio']:.3g} ×)"
 
         parts = [f"{lb} " + ", ".join(where(it) for it in sorted(per[lb], key=dist)) for lb in order]
         head = min(per[order[0]], key=dist)
         lead = (f"{order[0]} degrades first, {where(head)}" if head["level"] is not None
                 else f"no controller's median exceeds {factor:g} × its nominal value")
-        out.append(f"Along `{field}` ({side} the base value {_v(base)}), median {metric.upper()} against "
+        out.append(f"Along `{field}` ({side} the base value {_v(base)}{unit}), median {metric.upper()} against "
                    f"{factor:g} × its nominal value (the median at {_v(base)} in the base scenario's "
                    f"configuration): {lead}. Each controller: " + "; ".join(parts) + ".")
     return out

@@ -23,7 +23,14 @@ def register(app: typer.Typer) -> None:
         Every implementation must give the same ISE and ITAE before any time is
         reported; exit code 1 if they disagree, 2 on bad input.
         """
+        from .._extras import MissingExtra, require
         from ..bench.core import CASES, execute
+
+        try:
+            require("bench", "neuroadapt bench (python-control is one of the timed implementations)")
+        except MissingExtra as err:
+            typer.echo(f"error: {err}", err=True)
+            raise typer.Exit(2) from None
 
         for c in case or []:
             if c not in CASES:

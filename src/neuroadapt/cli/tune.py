@@ -40,6 +40,9 @@ def tune(
     from .. import tune as _t
 
     with handle_errors():
+        from .._extras import require
+
+        require("tune", "neuroadapt tune")  # before the progress bar
         t = _t.load(tune_file)
         target = t.spec.study.trials if trials is None else trials
         with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
