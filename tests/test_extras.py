@@ -98,7 +98,86 @@ def test_import_does_not_load_optional_packages():
     assert not modules & set(OPTIONAL), modules & set(OPTIONAL)
 
 
+def _core_closure() -> set[str]:
+    """The distributions ``pip install neuroadapt`` (no extras) needs: the core
+    requirements of pyproject.toml and, recursively, theirs (markers evaluated here)."""
+    import importlib.metadata as md
+
+    from packaging.requirements import Requirement
+
+    todo = [(Requirement(r), ()) for r in tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+            ["dependencies"]] + [(Requirement("setuptools"), ())]  # to build it
+    seen: dict[str, tuple] = {}
+    while todo:
+        req, extras = todo.pop()
+        name = req.name.lower().replace("_", "-")
+        want = tuple(sorted(set(extras) | set(req.extras)))
+        if name in seen and set(want) <= set(seen[name]):
+            continue
+        seen[name] = tuple(sorted(set(seen.get(name, ())) | set(want)))
+        for sub in md.distribution(name).requires or []:
+            r = Requirement(sub)
+            if r.marker is None or any(r.marker.evaluate({"extra": e}) for e in ("", *seen[name])):
+                todo.append((r, r.extras))
+    return set(seen)
+
+
 @pytest.mark.slow
+def test_venv_with_only_the_core_dependencies_reproduces(tmp_path):
+    """A fresh venv (no system site) holding only the core dependency closure of
+    pyproject.toml, linked from this interpreter's site-packages (``pip check`` verifies that
+    the closure is complete), neuroadapt installed into it with ``pip install --no-deps -e``
+    (editable: the kernels compiled by earlier tests are reused; a copy would compile
+    them all again), then ``neuroadapt reproduce thesis`` runs and ``neuroadapt sweep`` /
+    ``tune`` exit 2 naming their extra.  Dask, Optuna, cmaes, psycopg2 are not importable
+    there.  About 3 minutes; the same check with a real ``pip install <repo>`` from the
+    package index is :func:`test_fresh_venv_without_extras_reproduces`."""
+    import importlib.metadata as md
+    import sysconfig
+
+    venv = tmp_path / "venv"
+    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    py = venv / "bin" / "python"
+    site = Path(subprocess.run([str(py), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+                               capture_output=True, text=True, check=True).stdout.strip())
+    host = Path(sysconfig.get_paths()["purelib"])
+    closure = _core_closure()
+    assert not closure & {"dask", "distributed", "optuna", "cmaes", "psycopg2-binary"}, closure
+    for name in closure:
+        dist = md.distribution(name)
+        tops = {Path(str(f)).parts[0] for f in dist.files or [] if not str(f).startswith("..")}
+        for top in tops:
+            src, dst = host / top, site / top
+            if src.exists() and not dst.exists() and top != "__pycache__":
+                dst.symlink_to(src)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env["PIP_NO_INDEX"] = "1"  # nothing from the network: what is not linked is missing
+    chk = subprocess.run([str(py), "-m", "pip", "check"], env=env, capture_output=True, text=True, timeout=300)
+    assert chk.returncode == 0, chk.stdout + chk.stderr
+    pip = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "-e",
+                          str(ROOT)], env=env, capture_output=True, text=True, timeout=600)
+    assert pip.returncode == 0, pip.stderr[-2000:]
+    chk = subprocess.run([str(py), "-m", "pip", "check"], env=env, capture_output=True, text=True, timeout=300)
+    assert chk.returncode == 0, chk.stdout + chk.stderr  # neuroadapt's own requirements are all there
+    gone = subprocess.run([str(py), "-c", "import importlib.util as u; print([m for m in ('dask', 'optuna', "
+                           "'cmaes', 'psycopg2') if u.find_spec(m)])"], env=env, capture_output=True, text=True)
+    assert gone.stdout.strip() == "[]", gone.stdout + gone.stderr
+    exe = venv / "bin" / "neuroadapt"
+    r = subprocess.run([str(exe), "reproduce", "thesis", "--out", str(tmp_path / "rep")], env=env, cwd=tmp_path,
+                       capture_output=True, text=True, timeout=1800)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert (tmp_path / "rep" / "report.html").exists() and (tmp_path / "rep" / "table_5_1.csv").exists()
+    for cmd, f in (("sweep", ROOT / "examples" / "sweeps" / "deadzone.toml"),
+                   ("tune", ROOT / "examples" / "tune" / "pid-1link.toml")):
+        s = subprocess.run([str(exe), cmd, str(f), "--out", str(tmp_path / cmd)], env=env, cwd=tmp_path,
+                           capture_output=True, text=True, timeout=600)
+        assert s.returncode == 2 and f'pip install "neuroadapt[{cmd}]"' in " ".join(s.stderr.split()), s.stderr
+        assert not (tmp_path / cmd).exists()
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(os.environ.get("NEUROADAPT_TEST_PIP") != "1",
+                    reason="installs from the package index (about 10 minutes); set NEUROADAPT_TEST_PIP=1")
 def test_fresh_venv_without_extras_reproduces(tmp_path):
     """A fresh venv, ``pip install <repo>`` without extras (pip may take the wheels from its
     cache), then ``neuroadapt reproduce thesis``: the light install carries the main job.

@@ -256,11 +256,17 @@ def test_unreachable_effort_target_is_bad_input(tmp_path):
 def test_example_sweeps_are_valid():
     root = Path(__file__).resolve().parents[1] / "examples" / "sweeps"
     d, folder = sweep.load(root / "deadzone.toml")
-    assert d.samples == 64
     assert [c.kind for c in d.controllers] == ["pid", "adaptive", "slnn", "mlnn"]
     p = sweep.plan(d, folder, match=False)
     assert all(getattr(s.controller, "variant", "thesis") == "thesis" for s in p.bases.values())
-    assert {q.path.split(".")[1] for q in d.params} == {"deadzone"}
+    assert {q.path.split(".")[1] for q in d.params} == {"deadzone", "inverse"}
+    # true widths far beyond the inverse deadzone's bound, with the inverse on and off,
+    # every grid point drawn the same number of times
+    grid = {q.path: q.values for q in d.params if q.kind == "grid"}
+    dbar = p.bases["pid"].actuator.inverse.dbar_plus
+    assert max(grid["actuator.deadzone.d_plus"]) >= 10 * dbar
+    assert grid["actuator.inverse.enabled"] == [True, False]
+    assert d.samples % sampling.n_grid(d.params) == 0 and d.samples > sampling.n_grid(d.params)
     d, folder = sweep.load(root / "payload.toml")
     p = sweep.plan(d, folder, match=False)
     paths = {q.path for q in d.params}
