@@ -106,7 +106,7 @@ def _core_closure() -> set[str]:
     from packaging.requirements import Requirement
 
     todo = [(Requirement(r), ()) for r in tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
-            ["dependencies"]] + [(Requirement("setuptools"), ())]  # to build it
+            ["dependencies"]]
     seen: dict[str, tuple] = {}
     while todo:
         req, extras = todo.pop()
@@ -128,7 +128,7 @@ def test_venv_with_only_the_core_dependencies_reproduces(tmp_path):
     pyproject.toml, linked from this interpreter's site-packages (``pip check`` verifies that
     the closure is complete), neuroadapt installed into it with ``pip install --no-deps -e``
     (editable: the kernels compiled by earlier tests are reused; a copy would compile
-    them all again), then ``neuroadapt reproduce thesis`` runs and ``neuroadapt sweep`` /
+    them all again; pip fetches only the build backend), then ``neuroadapt reproduce thesis`` runs and ``neuroadapt sweep`` /
     ``tune`` exit 2 naming their extra.  Dask, Optuna, cmaes, psycopg2 are not importable
     there.  About 3 minutes; the same check with a real ``pip install <repo>`` from the
     package index is :func:`test_fresh_venv_without_extras_reproduces`."""
@@ -151,11 +151,12 @@ def test_venv_with_only_the_core_dependencies_reproduces(tmp_path):
             if src.exists() and not dst.exists() and top != "__pycache__":
                 dst.symlink_to(src)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env["PIP_NO_INDEX"] = "1"  # nothing from the network: what is not linked is missing
     chk = subprocess.run([str(py), "-m", "pip", "check"], env=env, capture_output=True, text=True, timeout=300)
     assert chk.returncode == 0, chk.stdout + chk.stderr
-    pip = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation", "-e",
-                          str(ROOT)], env=env, capture_output=True, text=True, timeout=600)
+    # --no-deps: nothing but neuroadapt itself is installed (its build backend, setuptools,
+    # comes into pip's isolated build environment, from pip's cache or the index)
+    pip = subprocess.run([str(py), "-m", "pip", "install", "--quiet", "--no-deps", "-e", str(ROOT)], env=env,
+                         capture_output=True, text=True, timeout=600)
     assert pip.returncode == 0, pip.stderr[-2000:]
     chk = subprocess.run([str(py), "-m", "pip", "check"], env=env, capture_output=True, text=True, timeout=300)
     assert chk.returncode == 0, chk.stdout + chk.stderr  # neuroadapt's own requirements are all there

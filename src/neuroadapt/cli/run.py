@@ -27,8 +27,6 @@ OutOpt = Annotated[Optional[Path], typer.Option(
 SpecArg = Annotated[str, typer.Argument(metavar="SCENARIO_OR_PRESET",
                                         help="A preset name (see `neuroadapt presets`) or a scenario TOML file.")]
 
-_NN = ("slnn", "mlnn")
-
 
 def _table_console():
     """The stdout console for tables: a terminal's own width; a pipe or file gets 160 columns
@@ -106,6 +104,7 @@ def compare(spec: SpecArg,
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from ..comparison import compare as _compare
+    from ..comparison import parse_controllers
     from ._output import compare_csv, compare_markdown, compare_rows, compare_table, gain_note
 
     with handle_errors():
@@ -113,7 +112,7 @@ def compare(spec: SpecArg,
         columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                    TimeElapsedColumn())
         with Progress(*columns, console=err_console, transient=True) as progress:
-            task = progress.add_task("compare", total=None)
+            task = progress.add_task("compare", total=len(parse_controllers(controllers)))
 
             def on_step(label: str, stage: str) -> None:
                 if stage == "done":
