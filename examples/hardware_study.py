@@ -16,7 +16,9 @@ Usage::
 
     python examples/hardware_study.py [OUT_DIR]
 
-writes ``OUT_DIR/hardware_table.md`` (the table, markdown), ``OUT_DIR/hardware.png``
+writes ``OUT_DIR/hardware_table.md`` (two tables, markdown: tracking error, then the
+commanded torque τ beside the applied torque τ_in and the fraction of time each drive
+saturates), ``OUT_DIR/hardware.png``
 (‖e(t)‖ per condition) and ``OUT_DIR/hardware_velocity.md`` (the encoder's velocity
 estimate: tachometer, raw backward difference, filtered at 100 Hz and 30 Hz), default
 ``OUT_DIR = docs/figures``; prints both tables.
@@ -31,6 +33,8 @@ import numpy as np
 
 import neuroadapt as na
 from neuroadapt.errors import SimulationDiverged
+from neuroadapt.plots import style
+from neuroadapt.reproduce import fmt_number
 
 CONTROLLERS = [("pid", None, "PID"), ("adaptive", None, "Adaptive"), ("slnn", "thesis", "SLNN"),
                ("mlnn", "thesis", "MLNN")]
@@ -45,14 +49,16 @@ ENC = {**SAMPLED, "sensors.counts_per_rev": 4096}
 VELOCITY = [("tachometer", ENC), ("difference", {**ENC, "sensors.velocity": "difference"}),
             ("difference, 100 Hz", ENCODER),
             ("difference, 30 Hz", {**ENCODER, "sensors.velocity_cutoff": 30.0})]
-METRICS = [("raw_ise", "raw ISE", "{:.4g}"), ("ise", "ISE [rad² s]", "{:.4g}"), ("max_e", "max e [rad]", "{:.3g}"),
-           ("rms_tau", "RMS τ [N m]", "{:.3g}"), ("max_tau", "max τ [N m]", "{:.3g}"),
-           ("rms_tau_in", "RMS τ_in [N m]", "{:.3g}"), ("tv_u", "TV(u) [N m]", "{:.4g}")]
+ERROR = [("raw_ise", "raw ISE, Σe² (rad²)"), ("ise", "ISE (rad² s)"), ("max_e", "max |e| (rad)")]
+TORQUE = [("rms_tau", "RMS τ, commanded (N m)"), ("max_tau", "max |τ|, commanded (N m)"),
+          ("rms_tau_in", "RMS τ_in, applied (N m)"), ("sat_fraction_joint", "saturated, joint 1 / 2 (% of time)"),
+          ("tv_u", "TV(u) (N m)")]
 
 
-def _values(r) -> dict:
-    """The run's metrics plus the RMS of the torque that reaches the joints, τ_in."""
-    return {**r.metrics, "rms_tau_in": float(np.sqrt(np.mean(np.sum(r.tau_in ** 2, axis=1))))}
+def _cell(m: dict, key: str) -> str:
+    if key == "sat_fraction_joint":
+        return " / ".join(f"{100 * f:.3g}" for f in m[key]) if key in m else "— (no limit)"
+    return fmt_number(m[key], 4 if key in ("raw_ise", "ise", "tv_u") else 3)
 
 
 def study():
@@ -83,19 +89,24 @@ def velocity_study() -> str:
     return "\n".join(rows)
 
 
-def table(results) -> str:
-    head = "| controller | condition | " + " | ".join(h for _, h, _ in METRICS) + " |"
-    rows = [head, "|" + "---|" * (2 + len(METRICS))]
+def table(results, columns) -> str:
+    head = "| controller | condition | " + " | ".join(h for _, h in columns) + " |"
+    rows = [head, "|---|---|" + "---:|" * len(columns)]
     for _, _, label in CONTROLLERS:
         for cond, _ in CONDITIONS:
             r = results[label, cond]
             if isinstance(r, SimulationDiverged):
-                cells = [f"diverged at t = {r.t:.3g} s"] + [""] * (len(METRICS) - 1)
+                cells = [f"diverged at t = {r.t:.3g} s"] + [""] * (len(columns) - 1)
             else:
-                v = _values(r)
-                cells = [fmt.format(v[k]) for k, _, fmt in METRICS]
+                cells = [_cell(r.metrics, k) for k, _ in columns]
             rows.append(f"| {label} | {cond} | " + " | ".join(cells) + " |")
     return "\n".join(rows)
+
+
+def tables(results) -> str:
+    """The tracking-error table, then the torque table (commanded beside applied)."""
+    return ("**Tracking error**\n\n" + table(results, ERROR) + "\n\n**Torque: commanded τ, applied τ_in, "
+            "saturation**\n\n" + table(results, TORQUE))
 
 
 def figure(results, path: Path) -> None:
@@ -106,17 +117,18 @@ def figure(results, path: Path) -> None:
 
     fig, axes = plt.subplots(len(CONDITIONS), 1, figsize=(8, 2.0 * len(CONDITIONS)), sharex=True, sharey=True)
     for ax, (cond, _) in zip(axes, CONDITIONS):
-        for _, _, label in CONTROLLERS:
+        for kind, variant, label in CONTROLLERS:
             r = results[label, cond]
             if not isinstance(r, SimulationDiverged):
                 step = max(1, r.t.size // 4000)
-                ax.semilogy(r.t[::step], np.maximum(r.e_norm[::step], 1e-5), label=label, lw=0.9)
+                ax.semilogy(r.t[::step], np.maximum(r.e_norm[::step], 1e-5), label=label, lw=0.9,
+                            **style(kind, variant))
         ax.set_ylim(1e-4, 1.0)
         ax.set_title(cond, fontsize=9, loc="left")
         ax.set_ylabel("‖e‖ [rad]")
         ax.grid(True, which="major", alpha=0.3)
     axes[0].legend(ncol=4, fontsize=8, loc="upper right")
-    axes[-1].set_xlabel("t [s]")
+    axes[-1].set_xlabel("time t [s]")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -126,7 +138,7 @@ def main(argv: list[str]) -> None:
     out = Path(argv[1]) if len(argv) > 1 else Path("docs/figures")
     out.mkdir(parents=True, exist_ok=True)
     results = study()
-    text = table(results)
+    text = tables(results)
     (out / "hardware_table.md").write_text(text + "\n")
     figure(results, out / "hardware.png")
     vel = velocity_study()

@@ -51,7 +51,7 @@ def test_closed_loop_residual_within_bounds():
     lo = np.where(res.tau > 0, 0.0, -0.18 - res.d_minus)
     hi = np.where(res.tau > 0, 0.4 - res.d_plus, 0.0)
     assert np.all((D >= lo - 1e-12) & (D <= hi + 1e-12) | ~nz)
-    # the SPEC default profile
+    # the default profile (docs/conventions.md §3.1)
     t = res.t
     np.testing.assert_allclose(res.d_plus[:, 0], 0.35 + 0.05 * np.sin(0.5 * t), atol=1e-15)
     np.testing.assert_allclose(res.d_minus[:, 1], -(0.14 + 0.04 * np.sin(0.7 * t)), atol=1e-15)

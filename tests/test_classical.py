@@ -14,7 +14,7 @@ NO_DZ = {"actuator.deadzone.kind": "none", "actuator.inverse.enabled": False}
 
 
 def test_thesis_state_feedback_poles_are_computed_not_quoted():
-    # SPEC row 5: eig(A − B K) with (4.8) and K = [1, 0.05] is −0.993 ± j5.67, not the
+    # docs/conventions.md §5.5: eig(A − B K) with (4.8) and K = [1, 0.05] is −0.993 ± j5.67, not the
     # −0.185 ± j0.869 the thesis states.
     res = na.simulate(na.preset("thesis-1link", controller="state_feedback", overrides={"simulation.horizon": 1.0}))
     poles = np.array([complex(*p) for p in res.metrics["closed_loop_poles"]])

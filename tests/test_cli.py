@@ -251,8 +251,13 @@ def test_compare_tables_and_figures(tmp_path):
         assert float(r["ise"]) == lib.metrics["ise"] and float(r["rms_tau"]) == lib.metrics["rms_tau"]
     assert rows[0]["rms_est_error"] == ""  # PID estimates nothing
     md = (out / "comparison.md").read_text()
-    assert md.count("\n| pid |") == 1 and "| mlnn | thesis |" in md and "ise [rad² s]" in md
-    # SPEC §7: K + c_v v̄² + c_w w̄² = 5 + 5·4 + 5·9 for the MLNN against K = 5
+    # two tables for people (error, effort), one row per controller in each, headers in words with units
+    assert md.count("\n| pid |") == 2 and md.count("\n| mlnn (thesis) |") == 2
+    assert "| controller | ISE (rad² s) |" in md and "RMS of τ (command) (N m)" in md
+    for line in md.splitlines():
+        if line.startswith("| controller"):
+            assert line.count("|") - 1 <= 9  # at most about eight columns
+    # docs/conventions.md §8.4: K + c_v v̄² + c_w w̄² = 5 + 5·4 + 5·9 for the MLNN against K = 5
     assert "adaptive 5, mlnn/thesis ≥ 70" in md
     assert sorted(p.name for p in (out / "scenarios").iterdir()) == ["adaptive.toml", "mlnn-thesis.toml", "pid.toml"]
     assert na.Scenario.from_toml(out / "scenarios" / "pid.toml").controller.kind == "pid"

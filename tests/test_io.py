@@ -47,11 +47,11 @@ def test_columns_cover_every_signal_and_joint(mlnn):
 
 def test_signals_obey_their_definitions(mlnn):
     df = mlnn.to_dataframe()
-    # e = q − q_d (SPEC §1), ‖e‖, ‖r‖
+    # e = q − q_d (docs/conventions.md §1), ‖e‖, ‖r‖
     np.testing.assert_allclose(df["e_1"], df["q_1"] - df["q_des_1"], rtol=0, atol=1e-15)
     np.testing.assert_allclose(df["e_norm"], np.hypot(df["e_1"], df["e_2"]), rtol=1e-15)
     np.testing.assert_allclose(df["r_norm"], np.hypot(df["r_1"], df["r_2"]), rtol=1e-15)
-    # the path (5.50) q_d = 2.5 + 1.2 sin t and the default deadzone widths (SPEC §2)
+    # the path (5.50) q_d = 2.5 + 1.2 sin t and the default deadzone widths (docs/conventions.md §3.1)
     t = df["t"].to_numpy()
     np.testing.assert_allclose(df["q_des_2"], 2.5 + 1.2 * np.sin(t), rtol=0, atol=1e-14)
     np.testing.assert_allclose(df["d_plus_1"], 0.35 + 0.05 * np.sin(0.5 * t), rtol=0, atol=1e-14)

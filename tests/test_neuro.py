@@ -48,7 +48,7 @@ def test_thesis_slnn_is_the_block_arithmetic(rng):
 
 
 def test_corrected_mlnn_law(rng):
-    """Corrected: σ(1−σ), σ-modification, Frobenius norms (SPEC rows 1, 3, 7)."""
+    """Corrected: σ(1−σ), σ-modification, Frobenius norms (docs/conventions.md §5.1, §5.3, §5.7)."""
     s = na.preset("thesis-2link", controller="mlnn", variant="corrected")
     sig = lambda a: 1 / (1 + np.exp(-a))  # noqa: E731
     for _ in range(20):
@@ -144,14 +144,14 @@ def thesis_runs():
 
 
 def test_thesis_ranking_pid_adaptive_slnn_mlnn(thesis_runs):
-    # Table 5.1's claim, on the SPEC defaults with the thesis variants
+    # Table 5.1's claim, on the defaults of docs/conventions.md with the thesis variants
     for metric in ("ise", "itae", "raw_ise", "raw_itae"):
         vals = [thesis_runs[k].metrics[metric] for k in ("pid", "adaptive", "slnn", "mlnn")]
         assert vals[0] > vals[1] > vals[2] > vals[3], (metric, vals)
 
 
 def test_thesis_pid_matches_table_5_1_as_raw_sums(thesis_runs):
-    # SPEC §7: Table 5.1 looks like raw sample sums at dt = 1e-4; PID is the closest row
+    # docs/conventions.md §8.2: Table 5.1 looks like raw sample sums at dt = 1e-4; PID is the closest row
     m = thesis_runs["pid"].metrics
     assert m["raw_ise"] == pytest.approx(12716.0, rel=0.15)
     assert m["raw_itae"] == pytest.approx(196830.0, rel=0.05)

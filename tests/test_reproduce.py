@@ -1,11 +1,13 @@
 """`neuroadapt reproduce thesis` end to end: one run of the command (session fixture),
 then checks of its tables, verdicts, figures, animation and report against the
-numbers it wrote and against the thesis's (SPEC §7)."""
+numbers it wrote and against the thesis's (docs/conventions.md §8)."""
 
 from __future__ import annotations
 
 import csv
+import json
 import math
+import re
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -88,7 +90,7 @@ def test_table_5_1_consistent(out):
                 ratio = _f(sub[k]["raw_ise_ratio_to_mlnn"]) / (ise / rp.THESIS_TABLE_5_1["mlnn"][0])
                 flag = 1 / rp.RATIO_FACTOR <= ratio <= rp.RATIO_FACTOR
                 assert sub[k]["raw_ise_ratio_within_factor"] == ("yes" if flag else "no")
-        # the MLNN's robust terms: gain on r at least K + c_v v̄² + c_w w̄² = 70 (SPEC §7)
+        # the MLNN's robust terms: gain on r at least K + c_v v̄² + c_w w̄² = 70 (docs/conventions.md §8.4)
         assert _f(sub["mlnn"]["gain_on_r_min"]) >= 70.0 - 1e-9
         assert _f(sub["adaptive"]["gain_on_r_mean"]) == 5.0
         assert sub["pid"]["gain_on_r_mean"] == ""
@@ -98,24 +100,87 @@ def test_verdicts_follow_the_tables(out):
     ver = _csv(out / "verdicts.csv")
     rows = _csv(out / "table_5_1.csv")
     assert all(v["reproduced"] in ("yes", "no") for v in ver)
+    by = {(v["claim_id"], v["variant_set"]): v for v in ver}
     for vset in ("thesis", "corrected"):
         sub = {r["controller"]: r for r in rows if r["variant_set"] == vset}
-        for metric, conv in (("ise", "true integral"), ("raw_itae", "raw sample sum")):
-            vals = {k: _f(sub[k][metric]) for k in ("pid", "adaptive", "slnn", "mlnn")}
-            claimed = sorted(rp.THESIS_TABLE_5_1, key=lambda k: rp.THESIS_TABLE_5_1[k][0 if "ise" in metric else 1])
-            same = sorted(vals, key=vals.get) == claimed
-            v = [x for x in ver if x["variant_set"] == vset and x["table"] == "5.1"
-                 and x["claim"] == f"ranking by {metric.removeprefix('raw_').upper()} ({conv})"]
-            assert len(v) == 1 and v[0]["reproduced"] == ("yes" if same else "no")
+        for metric in ("ise", "itae"):
+            claimed = sorted(rp.THESIS_TABLE_5_1, key=lambda k: rp.THESIS_TABLE_5_1[k][0 if metric == "ise" else 1])
+            same = all(sorted(vals, key=vals.get) == claimed for vals in (
+                {k: _f(sub[k][m]) for k in ("pid", "adaptive", "slnn", "mlnn")} for m in (metric, f"raw_{metric}")))
+            assert by[f"T5.1-{metric}-rank", vset]["reproduced"] == ("yes" if same else "no")
+            for k in ("pid", "adaptive", "slnn"):
+                # a ratio holds only if it holds in both conventions, against the thesis's ratio
+                th = rp.THESIS_TABLE_5_1[k][0 if metric == "ise" else 1] / rp.THESIS_TABLE_5_1["mlnn"][0 if metric == "ise" else 1]
+                ok = all(1 / rp.RATIO_FACTOR <= _f(sub[k][f"{m}_ratio_to_mlnn"]) / th <= rp.RATIO_FACTOR
+                         for m in (metric, f"raw_{metric}"))
+                assert by[f"T5.1-{metric}-ratio-{k}", vset]["reproduced"] == ("yes" if ok else "no")
         est = {k: _f(sub[k]["rms_est_error"]) for k in ("adaptive", "slnn", "mlnn")}
-        v = [x for x in ver if x["variant_set"] == vset and x["table"] == "§5.5"]
-        assert len(v) == 1 and v[0]["reproduced"] == ("yes" if min(est, key=est.get) == "mlnn" else "no")
+        v = by["S5.5-estimation", vset]
+        assert v["reproduced"] == ("yes" if min(est, key=est.get) == "mlnn" else "no")
+        assert math.isclose(_f(v["factor"]), est["mlnn"] / min(est["adaptive"], est["slnn"]), rel_tol=1e-12)
+        for m, cid in (("rms_e", "F5.6-best-e"), ("rms_r", "F5.7-best-r")):
+            vals = {k: _f(sub[k][m]) for k in ("pid", "adaptive", "slnn", "mlnn")}
+            assert by[cid, vset]["reproduced"] == ("yes" if min(vals, key=vals.get) == "mlnn" else "no")
     t41 = {r["controller"]: _f(r["rms_e"]) for r in _csv(out / "table_4_1.csv") if r["in_thesis"] == "yes"}
-    v = [x for x in ver if x["table"] == "4.1" and x["claim"] == "ranking by RMS of e"]
-    assert v[0]["reproduced"] == ("yes" if sorted(t41, key=t41.get) == ["adaptive", "pid", "state_feedback"] else "no")
+    want = sorted(t41, key=t41.get) == ["adaptive", "pid", "state_feedback"]
+    assert by["T4.1-rank", "thesis"]["reproduced"] == ("yes" if want else "no")
+    assert all(v["explanation"].startswith(("Holds", "Does not hold", "The conventions disagree")) for v in ver)
+
+
+def test_one_verdict_row_per_claim_and_variant_set(out):
+    """No duplicated claim: each (claim, variant set) once in verdicts.csv and in verdicts.md;
+    the one-link claims (no variants) only under the thesis's code; both variant sets have
+    every two-link claim."""
+    ver = _csv(out / "verdicts.csv")
+    keys = [(v["claim_id"], v["variant_set"]) for v in ver]
+    assert len(keys) == len(set(keys))
+    claims = [(v["claim"], v["variant_set"]) for v in ver]
+    assert len(claims) == len(set(claims))
+    thesis = {c for c, s in keys if s == "thesis"}
+    corrected = {c for c, s in keys if s == "corrected"}
+    assert corrected == {c for c in thesis if not c.startswith("T4.1")}
+    assert {c for c in thesis if c.startswith("T4.1")} == {"T4.1-rank", "T4.1-ratio-pid", "T4.1-ratio-state_feedback",
+                                                          "T4.1-abs"}
+    # an ISE/ITAE claim has both conventions in its one row
+    for v in ver:
+        if v["claim_id"].startswith("T5.1"):
+            assert v["ours"] and v["ours_raw_sum"], v["claim_id"]
+    # verdicts.md: one headline per variant set, then per set a table with one row per claim
+    md = (out / "verdicts.md").read_text()
+    sections = md.split("\n## ")[1:]
+    assert [s.splitlines()[0] for s in sections] == list(rp.VARIANT_SET_NAMES.values())
+    for section, vset in zip(sections, rp.VARIANT_SET_NAMES):
+        body = [ln for ln in section.splitlines() if ln.startswith("| ") and not ln.startswith("| #")]
+        assert len(body) == sum(s == vset for _, s in keys)
+        assert len({ln.split(" | ")[2] for ln in body}) == len(body)  # claim texts are unique
+        explained = [ln for ln in section.splitlines() if re.match(r"\d+\. ", ln)]
+        assert len(explained) == len(body)
+    n_thesis = sum(s == "thesis" for _, s in keys)
+    n_ok = sum(v["reproduced"] == "yes" for v in ver if v["variant_set"] == "thesis")
+    assert "Thesis code as written" in md and f"{n_ok} of {n_thesis} claims reproduced" in md
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["verdicts"]["thesis"] == {"claims": n_thesis, "hold": n_ok}
+
+
+def test_tables_for_people(out):
+    """Headers in words with units, at most about eight columns, 4 significant digits; the
+    thesis's value beside ours with the factor (Table 4.1's gap said in the table)."""
+    t41 = {r["controller"]: r for r in _csv(out / "table_4_1.csv")}
     for name in ("table_4_1.md", "table_5_1.md", "verdicts.md"):
-        text = (out / name).read_text()
-        assert "|---" in text and "yes" in text
+        for line in (out / name).read_text().splitlines():
+            if line.startswith("| ") and not line.startswith("| —"):
+                assert line.count(" | ") + 1 <= 9, (name, line)
+    md41 = (out / "table_4_1.md").read_text()
+    assert "| controller | RMS of e, ours (rad) | RMS of e, thesis | thesis ÷ ours |" in md41
+    row = next(ln for ln in md41.splitlines() if ln.startswith("| PID |"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    gap = _f(t41["pid"]["thesis_rms_e"]) / _f(t41["pid"]["rms_e"])
+    assert math.isclose(_f(t41["pid"]["thesis_over_ours"]), gap, rel_tol=1e-12)  # the CSV keeps full precision
+    assert cells[3] == rp.fmt_number(gap) and 1000 < gap < 10000
+    assert cells[1] == rp.fmt_number(_f(t41["pid"]["rms_e"]))
+    md51 = (out / "table_5_1.md").read_text()
+    assert "ISE (rad² s)" in md51 and "ITAE (rad s²)" in md51 and "raw ÷ thesis" in md51
+    assert "e+0" not in md51  # no exponent notation in the people's tables
 
 
 @pytest.mark.parametrize("name", EXPECTED_FIGURES)
@@ -146,7 +211,7 @@ def test_report_contents(out):
     html = (out / "report.html").read_text()
     for text in (md, html):
         assert "2.5 + 1.2 sin t" in text and "inverse deadzone" in text
-        assert "−0.185 ± j0.869" in text  # SPEC row 5, beside the computed poles
+        assert "−0.185 ± j0.869" in text  # docs/conventions.md §5.5, beside the computed poles
         assert "Frobenius" in text and "at least" in text  # rows 7 and §7 note
         assert "numba" in text and "neuroadapt" in text  # versions
         assert "not in the thesis" in text or "not in thesis" in text

@@ -165,6 +165,36 @@ def test_hardware_like_example_runs_as_documented():
     assert np.all(tau == tau[:, :1, :])  # 1 kHz ZOH on the 10 kHz grid
 
 
+def test_applied_torque_and_saturation_metrics_follow_the_recorded_signals():
+    """rms_tau_in and sat_fraction, accumulated in the kernel on every step, against the
+    recorded τ_in and u (stride 1: every step recorded); batch equals single."""
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from neuroadapt.cli import app
+    from neuroadapt.scenario import Scenario
+
+    path = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "hardware-like.toml"
+    s = Scenario.from_toml(path).with_overrides({"simulation.horizon": 0.5})
+    res = na.simulate(s)
+    m = res.metrics
+    assert m["rms_tau_in"] == pytest.approx(np.sqrt(np.mean(np.sum(res.tau_in ** 2, axis=1))), rel=1e-12)
+    frac = np.mean(np.abs(res.u) > 15.0, axis=0)
+    assert m["sat_fraction_joint"] == pytest.approx(frac.tolist(), abs=1e-15)
+    assert m["sat_fraction"] == max(m["sat_fraction_joint"]) and 0.0 < m["sat_fraction"] < 1.0
+    assert m["rms_tau_in"] < m["rms_tau"]  # the limit cuts the chattering command
+    assert na.simulate_batch([s])[0].metrics == m
+    # no saturation element: no sat_fraction; τ_in still reported
+    free = na.simulate(na.preset("thesis-2link", controller="pid", overrides={"simulation.horizon": 0.2}))
+    assert "sat_fraction" not in free.metrics and free.metrics["rms_tau_in"] > 0
+    r = CliRunner().invoke(app, ["run", str(path), "--set", "simulation.horizon=0.5"])
+    assert r.exit_code == 0, r.output
+    said = " ".join(r.output.split())
+    assert "τ is the controller's command" in said and "|u| ≤ 15 N m" in said
+    assert f"{100 * frac[0]:.1f} % of the time on joint 1" in said and "rms_tau_in" in said
+
+
 def test_measurement_delay_reaches_the_law():
     m, d = 10, 3
     res = run(**{"simulation.horizon": 0.5, "controller.period": m * 1e-4, "sensors.delay": d * m * 1e-4})

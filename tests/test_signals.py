@@ -26,7 +26,7 @@ def test_thesis_path_and_default_widths_closed_form():
     s = na.preset("thesis-2link")
     for t in T:
         sig, _ = _signals(s, t)
-        for j in range(2):  # (5.50) on both joints; SPEC §2 widths on both
+        for j in range(2):  # (5.50) on both joints; docs/conventions.md §3.1 widths on both
             assert sig[loop.Q_DES, j] == pytest.approx(2.5 + 1.2 * np.sin(t), abs=1e-15)
             assert sig[loop.QD_DES, j] == pytest.approx(1.2 * np.cos(t), abs=1e-15)
             assert sig[loop.QDD_DES, j] == pytest.approx(-1.2 * np.sin(t), abs=1e-15)

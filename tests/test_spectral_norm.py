@@ -1,4 +1,4 @@
-"""The kernel's spectral norm (SPEC row 7) against ``numpy.linalg.norm(·, 2)`` (LAPACK SVD).
+"""The kernel's spectral norm (docs/conventions.md §5.7) against ``numpy.linalg.norm(·, 2)`` (LAPACK SVD).
 
 The method (one warm-started Rayleigh-quotient step, certified by the inertia of its
 LDLᵀ factor and Temple's inequality, with positive-definite and Jacobi fallbacks)

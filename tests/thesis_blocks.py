@@ -118,7 +118,7 @@ def reference(t):
 
 
 def widths(t):
-    """SPEC §2 default profile."""
+    """The default profile of docs/conventions.md §3.1."""
     return 0.35 + 0.05 * np.sin(0.5 * t), -(0.14 + 0.04 * np.sin(0.7 * t))
 
 

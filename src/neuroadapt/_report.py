@@ -30,6 +30,7 @@ class Para:
 @dataclass(frozen=True)
 class Bullets:
     items: list[str]
+    numbered: bool = False
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ def to_markdown(blocks: list) -> str:
         elif isinstance(b, Para):
             out.append(b.text + "\n")
         elif isinstance(b, Bullets):
-            out.append("\n".join(f"- {i}" for i in b.items) + "\n")
+            out.append("\n".join((f"{n}. " if b.numbered else "- ") + i for n, i in enumerate(b.items, 1)) + "\n")
         elif isinstance(b, Table):
             out.append(rp.markdown_table(b.rows, b.columns))
         elif isinstance(b, Image):
@@ -101,7 +102,8 @@ def to_html(blocks: list, folder: Path, title: str) -> str:
         elif isinstance(b, Para):
             out.append(f"<p>{_inline(b.text)}</p>")
         elif isinstance(b, Bullets):
-            out.append("<ul>" + "".join(f"<li>{_inline(i)}</li>" for i in b.items) + "</ul>")
+            tag = "ol" if b.numbered else "ul"
+            out.append(f"<{tag}>" + "".join(f"<li>{_inline(i)}</li>" for i in b.items) + f"</{tag}>")
         elif isinstance(b, Table):
             cols = b.columns or list(b.rows[0].keys())
             head = "".join(f"<th>{esc(c)}</th>" for c in cols)
@@ -125,7 +127,7 @@ def to_html(blocks: list, folder: Path, title: str) -> str:
 
 def _is_number(text: str) -> bool:
     try:
-        float(text)
+        float(text.replace("\u2009", "").removesuffix("×"))
     except ValueError:
         return False
     return True
@@ -156,12 +158,12 @@ ASSUMPTIONS = [
     "Initial conditions (not in the thesis): the arm at rest at the start of the path, q(0) = q_d(0), "
     "q̇(0) = 0; θ̂(0) = 0, Ŵ(0) = 0; V̂(0) uniform in ±0.1 from seed 0; the corrected SLNN's fixed V "
     "uniform in ±0.3 from seed 0.",
-    "Gains are the thesis's defaults (SPEC §4); none was tuned for this study.",
+    "Gains are the thesis's defaults (docs/conventions.md §4); none was tuned for this study.",
     "Integrator: fixed-step classical RK4, dt = 1e-4 s (the thesis's sampling time), 10 s, plant and "
     f"controller states in one state vector. Metrics accumulate on every step; signals are recorded every "
     f"{rp.STRIDE}th step (1 ms) for the figures, which are further decimated for plotting.",
     "ISE = ∫e² dt, ITAE = ∫t|e| dt (true integrals, trapezoidal rule) and the thesis's apparent convention, "
-    "raw sample sums without dt (labelled raw_); RMS over the samples (4.29).",
+    "raw sample sums without dt (labelled raw); RMS over the samples (4.29).",
     "Estimation error: RMS over the samples of ‖f̂ − f‖, where f is the unknown dynamics the controller "
     "estimates (Yθ for the adaptive laws, the NN's target for SLNN/MLNN).",
     f"A ratio between controllers reproduces when ours is within a factor {rp.RATIO_FACTOR:g} of the "
@@ -201,119 +203,84 @@ def software_versions() -> list[dict]:
     return rows
 
 
-def _key_findings(ver: list[dict]) -> list[str]:
-    """A few sentences summing up the verdict table, per table and variant set."""
-
-    def pick(table, vset, start):
-        return [v for v in ver if v["table"] == table and v["variant_set"] == vset and v["claim"].startswith(start)]
-
-    def word(vs):
-        return "**reproduced**" if all(v["reproduced"] == "yes" for v in vs) else "**not reproduced**"
-
-    def count(vs):
-        return f"{sum(v['reproduced'] == 'yes' for v in vs)} of {len(vs)}"
-
-    rank = pick("4.1", "—", "ranking")
-    out = [f"Table 4.1 (one link): ranking {rank[0]['thesis']} {word(rank)} (ours: {rank[0]['ours']}); "
-           f"ratios to the adaptive controller within a factor {rp.RATIO_FACTOR:g}: {count(pick('4.1', '—', 'RMS e ratio'))}."]
-    for vset in rp.VARIANT_SETS:
-        ise, itae = pick("5.1", vset, "ranking by ISE"), pick("5.1", vset, "ranking by ITAE")
-        ratios = pick("5.1", vset, "ISE ratio") + pick("5.1", vset, "ITAE ratio")
-        absolute = pick("5.1", vset, "absolute")
-        est = pick("§5.5", vset, "the MLNN")
-        best = pick("Fig. 5.6", vset, "the MLNN") + pick("Fig. 5.7", vset, "the MLNN")
-        out.append(f"Table 5.1, {vset} variants of SLNN/MLNN: ranking by ISE {word(ise)} (ours: {ise[0]['ours']}), "
-                   f"by ITAE {word(itae)}; ratios to the MLNN within a factor {rp.RATIO_FACTOR:g}: {count(ratios)}; "
-                   f"absolute values in the raw-sum convention within a factor {rp.RATIO_FACTOR:g}: {count(absolute)}.")
-        out.append(f"Estimation error, {vset} variants: the claim that the MLNN gives the least is {word(est)} "
-                   f"(RMS of ‖f̂ − f‖ [N m]: {est[0]['ours']}); the MLNN is best in ‖e‖ and ‖r‖ "
-                   f"(figures 5.6–5.7): {word(best)}.")
-    pairs = {}
-    for v in ver:
-        for conv in ("true integral", "raw sample sum"):
-            if v["claim"].endswith(f"({conv})"):
-                pairs.setdefault((v["variant_set"], v["claim"].removesuffix(f" ({conv})")), []).append(v["reproduced"])
-    same = all(len(set(p)) == 1 for p in pairs.values())
-    out.append("True integrals and raw sample sums give the "
-               + ("same verdicts on every ranking and ratio" if same else "different verdicts on some checks")
-               + " (they differ by the factor dt = 1e-4 and the trapezoid's end points).")
-    return out
-
-
-def _scale_41(t41: list[dict]) -> str:
-    """How far the thesis's absolute RMS values are from ours (a measured range)."""
-    q = [r["thesis_rms_e"] / r["rms_e"] for r in t41 if r["thesis_rms_e"] is not None]
-    return (f"The thesis's RMS values are {min(q):.3g}–{max(q):.3g} times ours: its absolute numbers use a "
-            "scale or convention that the thesis does not state, so only the ranking and the ratios are compared "
-            "(raw sums Σe² and true integrals ∫e² dt are in table_4_1.csv).")
-
-
 def build(out: Path, study, t41, t51, ver, figures: dict[str, str], summary: dict) -> list:
     """The report's blocks, from the study's tables, verdicts, figures and run times."""
     R = study.results
     poles = R["1link-state_feedback"].info.get("closed_loop_poles")
     pole_text = ", ".join(f"{re:.4g} {'+' if im >= 0 else '−'} j{abs(im):.4g}" for re, im in poles) if poles else "—"
-    n_yes, n_no = summary["verdicts"]["reproduced"], summary["verdicts"]["not_reproduced"]
-    est = [v for v in ver if v["claim"].startswith("the MLNN gives the least estimation")]
+    heads = rp.headlines(ver)
+    est = [v for v in ver if v["claim_id"] == "S5.5-estimation"]
     mlnn = {r["variant_set"]: r for r in t51 if r["controller"] == "mlnn"}
+    err41, eff41 = rp.view_4_1(t41)
     b: list = [
         Heading(1, "neuroadapt — reproduction of the thesis study"),
         Para("Command: `neuroadapt reproduce thesis`. Thesis: “Multilayer Neuroadaptive Control of Two DOF "
              "Robot with Deadzone” (2021). Every number below was computed by this run; the thesis's numbers "
-             "stand beside ours. The claims tested are the rankings and the ratios between controllers; "
-             "absolute numbers depend on conventions and initial conditions that the thesis does not give."),
-        Para(f"Of {n_yes + n_no} checks, {n_yes} reproduce and {n_no} do not (see the verdict table)."),
-        Heading(2, "Key findings"),
-        Bullets(_key_findings(ver)),
+             "stand beside ours. The conventions the thesis leaves open, and the places where its code and its "
+             "text disagree, are in the project's docs/conventions.md (cited by section below)."),
+        Heading(2, "Headlines"),
+        Bullets([f"**{h.split(':', 1)[0]}:**{h.split(':', 1)[1]}" for h in heads.values()]),
+        Para("The thesis's claims are about its own code, so the first line is the reproduction; the second "
+             "says which claims survive the fixes of docs/conventions.md §5. Every claim, with one sentence on "
+             "what holds and why, is in the verdict tables below."),
         Heading(2, "Table 4.1 — one link, RMS of e"),
         Para(f"Path {rp.ONE_LINK_PATH}; the one-link runs use the inverse deadzone. Ratios are to the "
              "classical adaptive controller. The composite adaptive row is not in the thesis."),
-        Table(t41, rp.COLUMNS_4_1),
-        Para(_scale_41(t41)),
+        Table(err41),
+        Para("The thesis's RMS values are " + _gap_41(t41) + " times ours: a factor that differs between "
+             "controllers, so it is neither a unit nor a missing dt; the thesis does not state its scale "
+             "(docs/conventions.md §8.1), and only the ranking and the ratios are compared."),
+        Table(eff41),
         Para(f"State feedback K = [1, 0.05]: computed closed-loop poles of A − BK: {pole_text} "
-             "(the thesis claims −0.185 ± j0.869; SPEC row 5)."),
+             "(the thesis claims −0.185 ± j0.869; docs/conventions.md §5.5)."),
         Heading(2, "Table 5.1 — two links, ISE and ITAE summed over both joints, 10 s"),
-        Para("Our true integrals (ise, itae) and the thesis's raw sample-sum convention (raw_ise, raw_itae) "
-             "beside the thesis's numbers; ratios are to the multilayer NN. The composite adaptive row is an "
-             "extra, not in the thesis, and is not ranked."),
+        Para("Our true integrals and the thesis's raw sample-sum convention (no dt) beside the thesis's "
+             "numbers; ratios are to the multilayer NN, from the raw sums (the true integrals give the same to 3 "
+             "digits). The composite adaptive row is an extra, not in the thesis, and is not ranked."),
     ]
-    for vset in rp.VARIANT_SETS:
-        b += [Heading(3, f"{vset} variants of SLNN / MLNN"),
-              Table([r for r in t51 if r["variant_set"] == vset], rp.COLUMNS_5_1)]
+    for vset, name in rp.VARIANT_SET_NAMES.items():
+        rows = [r for r in t51 if r["variant_set"] == vset]
+        b += [Heading(3, f"{name}: ISE"), Table(rp.view_5_1(rows, "ise")),
+              Heading(3, f"{name}: ITAE"), Table(rp.view_5_1(rows, "itae"))]
     b += [
         Heading(2, "Estimation error (thesis §5.5: “the multilayer neuroadaptive controller gives the least "
                    "estimation error”)"),
-        Bullets([f"{v['variant_set']} variants: {v['ours']} — "
-                 f"**{'reproduced' if v['reproduced'] == 'yes' else 'not reproduced'}**." for v in est]),
-        Heading(2, "Effective feedback gain and effort (SPEC §7)"),
+        Bullets([f"{rp.VARIANT_SET_NAMES[v['variant_set']]}: {v['ours']} — "
+                 f"**{'holds' if v['reproduced'] == 'yes' else 'does not hold'}**." for v in est]),
+        Heading(2, "Effective feedback gain and effort (docs/conventions.md §8.4)"),
         Para("The MLNN's robust terms c_v (v̄ + ‖V̂‖)² r + c_w (w̄ + ‖Ŵ‖)² r make its feedback gain on r at "
              f"least K + c_v v̄² + c_w w̄² = 5 + 20 + 45 = 70, against K = 5 for the adaptive, composite and "
-             f"SLNN laws; in these runs its mean gain on r is {mlnn['thesis']['gain_on_r_mean']:.4g} (thesis "
-             f"variant, spectral norms) and {mlnn['corrected']['gain_on_r_mean']:.4g} (corrected, Frobenius). "
-             "A fair comparison must show effort beside error: rms_tau, max_tau [N m], int_tau2 = ∫‖τ‖² dt "
-             "[N² m² s] and tv_u (total variation of the command, chattering) [N m]."),
+             f"SLNN laws; in these runs its gain on r is {mlnn['thesis']['gain_on_r_min']:.4g} at the least and "
+             f"{mlnn['thesis']['gain_on_r_mean']:.4g} on average (thesis variant, spectral norms), "
+             f"{mlnn['corrected']['gain_on_r_mean']:.4g} on average (corrected, Frobenius). A fair comparison "
+             "shows effort beside error: RMS and max of the controller's torque τ, ∫‖τ‖² dt and the total "
+             "variation TV(u) of the command (chattering)."),
     ]
-    for vset in rp.VARIANT_SETS:
-        b += [Heading(3, f"{vset} variants"),
-              Table([r for r in t51 if r["variant_set"] == vset], rp.COLUMNS_EFFORT)]
-    b += [Heading(2, "All verdicts"),
-          Para(f"One row per check; a ratio reproduces when ours is within a factor {rp.RATIO_FACTOR:g} of the "
-               "thesis's, a ranking when the order is the same."),
-          Table(ver), Heading(2, "Figures")]
+    for vset, name in rp.VARIANT_SET_NAMES.items():
+        b += [Heading(3, name), Table(rp.view_effort([r for r in t51 if r["variant_set"] == vset]))]
+    b += [Heading(2, "Verdicts"),
+          Para(f"One row per claim of the thesis. A ranking holds when the order is the same; a ratio or a value "
+               f"when ours is within a factor {rp.RATIO_FACTOR:g} of the thesis's; ISE and ITAE claims hold only "
+               "if they hold in both conventions.")]
+    for vset, name in rp.VARIANT_SET_NAMES.items():
+        mine = [v for v in ver if v["variant_set"] == vset]
+        b += [Heading(3, name), Para(heads[vset]), Table(rp.view_verdicts(ver, vset)),
+              Bullets([v["explanation"] for v in mine], numbered=True)]
+    b.append(Heading(2, "Figures"))
     for name, caption in figures.items():
         b.append(Image(f"figures/{name}.png", caption))
     b += [Heading(2, "Animation"),
           Image("mlnn_arm.gif", f"The two-link arm under the MLNN (thesis variant) following the path (5.50); "
                                 f"desired arm dashed, desired tip path dotted; links drawn "
                                 f"{rp.LINK_LENGTHS[0]:g} m and {rp.LINK_LENGTHS[1]:g} m (not in the thesis)."),
-          Heading(2, "Assumptions (SPEC)"), Bullets(ASSUMPTIONS),
-          Heading(2, "Thesis code versus thesis text (SPEC §4, rows 1–7)"),
+          Heading(2, "Assumptions (docs/conventions.md)"), Bullets(ASSUMPTIONS),
+          Heading(2, "Thesis code versus thesis text (docs/conventions.md §5)"),
           Para("Both variants exist: `thesis` follows the code, `corrected` the text / proof."),
-          Table([{"#": a, "where": w, "thesis code does": c, "corrected variant does": d}
+          Table([{"§": f"5.{a}", "where": w, "thesis code does": c, "corrected variant does": d}
                  for a, w, c, d in INCONSISTENCIES]),
           Heading(2, "Run times"),
-          Table([{"run": k, "wall time [s]": v} for k, v in summary["run_wall_time_s"].items()]
-                + [{"run": f"phase: {k}", "wall time [s]": v} for k, v in summary["phase_time_s"].items()]),
+          Table([{"run": k, "wall time (s)": v} for k, v in summary["run_wall_time_s"].items()]
+                + [{"run": f"phase: {k}", "wall time (s)": v} for k, v in summary["phase_time_s"].items()]),
           Para("The first simulation of a fresh install includes numba's one-time compilation "
                "(cached on disk afterwards)."),
           Heading(2, "Software versions"), Table(software_versions()),
@@ -321,6 +288,11 @@ def build(out: Path, study, t41, t51, ver, figures: dict[str, str], summary: dic
     for key in R:
         b.append(Code((out / "scenarios" / f"{key}.toml").read_text(), f"scenarios/{key}.toml"))
     return b
+
+
+def _gap_41(t41: list[dict]) -> str:
+    q = [r["thesis_over_ours"] for r in t41 if r["thesis_over_ours"] is not None]
+    return f"{rp.fmt_number(min(q), 3)}–{rp.fmt_number(max(q), 3)}"
 
 
 def write_reports(out: Path, study, t41, t51, ver, figures, summary) -> None:

@@ -43,7 +43,7 @@ def forward_kinematics(q: np.ndarray, l1: float, l2: float) -> tuple[np.ndarray,
 
 
 def animate_arm(result: "Result", path: str | Path, l1: float = 1.0, l2: float = 1.0,
-                frames: int = 120, fps: int = 12, dpi: int = 60, title: str | None = None) -> Path:
+                frames: int = 120, fps: int = 12, dpi: int = 90, title: str | None = None) -> Path:
     """Write a GIF of the arm (solid) over the desired arm (dashed) and desired tip path.
 
     Parameters
@@ -59,7 +59,7 @@ def animate_arm(result: "Result", path: str | Path, l1: float = 1.0, l2: float =
     fps : int
         Frames per second of the GIF.
     dpi : int
-        Resolution (the figure is 4 × 4 in).
+        Resolution (the figure is 6 × 6 in: 540 × 540 px at the default 90 dpi).
     title : str, optional
         Title above the arm.
 
@@ -81,22 +81,26 @@ def animate_arm(result: "Result", path: str | Path, l1: float = 1.0, l2: float =
     elbow_d, tip_d = forward_kinematics(result.q_des[idx], l1, l2)
     path_d = forward_kinematics(result.q_des[::max(1, result.t.size // 1000)], l1, l2)[1]
     reach = l1 + l2
-    fig = Figure(figsize=(4.0, 4.0), dpi=dpi)  # a fixed layout: no per-frame layout solving
+    from .plots import style
+
+    colour = style(result.scenario.controller.kind, getattr(result.scenario.controller, "variant", None))["color"]
+    fig = Figure(figsize=(6.0, 6.0), dpi=dpi)  # a fixed layout: no per-frame layout solving
     ax = fig.subplots()
-    fig.subplots_adjust(left=0.16, right=0.97, bottom=0.12, top=0.92)
+    fig.subplots_adjust(left=0.13, right=0.97, bottom=0.1, top=0.93)
     ax.set_xlim(-1.1 * reach, 1.1 * reach)
     ax.set_ylim(-1.1 * reach, 1.1 * reach)
     ax.set_aspect("equal")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
+    ax.set_xlabel("x [m]", fontsize=11)
+    ax.set_ylabel("y [m]", fontsize=11)
+    ax.tick_params(labelsize=10)
     ax.grid(True, alpha=0.3)
-    ax.set_title(title or f"Two-link arm, l1 = {l1:g} m, l2 = {l2:g} m (drawing only)", fontsize=8)
-    ax.plot(path_d[:, 0], path_d[:, 1], "k:", lw=1.0, label="desired tip path")
-    desired, = ax.plot([], [], "--", color="0.5", lw=1.5, label="desired arm q_d")
-    arm, = ax.plot([], [], "o-", color="C0", lw=3, ms=5, label="arm q")
-    trace, = ax.plot([], [], "-", color="C3", lw=1.0, label="tip trace")
-    clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=8)
-    ax.legend(fontsize=6, loc="lower left")
+    ax.set_title(title or f"Two-link arm, l1 = {l1:g} m, l2 = {l2:g} m (drawing only)", fontsize=11)
+    ax.plot(path_d[:, 0], path_d[:, 1], "k:", lw=1.2, label="desired tip path")
+    desired, = ax.plot([], [], "--", color="0.5", lw=2.0, label="desired arm q_d")
+    arm, = ax.plot([], [], "o-", color=colour, lw=4, ms=7, label="arm q")
+    trace, = ax.plot([], [], "-", color="0.2", lw=1.2, label="tip trace")
+    clock = ax.text(0.02, 0.95, "", transform=ax.transAxes, fontsize=12)
+    ax.legend(fontsize=10, loc="lower left")
 
     def draw(k: int):
         i = idx[k]

@@ -3,7 +3,7 @@ the compiled laws in :mod:`neuroadapt._kernels.controllers`.
 
 Every controller state (integrators, θ̂, Ŵ, V̂, filters) is part of the closed-loop
 state vector and is integrated with the plant.  Gains default to the thesis values
-(SPEC §4); where one-link and two-link defaults differ, the field's default is the
+(docs/conventions.md §4); where one-link and two-link defaults differ, the field's default is the
 two-link value and the one-link value is filled in by the scenario (see
 :data:`ONE_LINK_DEFAULTS`).
 """
@@ -96,7 +96,7 @@ class StateFeedback(_Controller):
 
     K is the thesis gain [1, 0.05] unless ``poles`` are given, in which case K places
     the closed-loop poles of A − B K on the model (4.4)/(4.8) (scipy ``place_poles``).
-    The resulting poles are reported in the metrics either way (SPEC row 5).
+    The resulting poles are reported in the metrics either way (docs/conventions.md §5.5).
     """
 
     kind: Literal["state_feedback"] = "state_feedback"
@@ -188,7 +188,7 @@ class SLNN(_Controller):
     """Single-layer neuroadaptive control (§5.3, block SLNN).
 
     τ = −Ŵᵀ φ(X) − K r, Ŵ̇ = Γ_w φ rᵀ − Γ_w ℓ Ŵ (5.16)–(5.17), X = [1, q, q̇, q_d, q̇_d, q̈_d].
-    ``thesis``: every hidden unit gets Σ X (V ≡ 1) and the last unit stays 0 (SPEC row 2).
+    ``thesis``: every hidden unit gets Σ X (V ≡ 1) and the last unit stays 0 (docs/conventions.md §5.2).
     ``corrected``: a fixed input layer V, uniform in ±V_scale from the seed, all L units.
     """
 
@@ -220,7 +220,7 @@ class MLNN(_Controller):
 
     σ̂ = [1, σ(V̂ᵀX)], τ = −Ŵᵀσ̂ − K r − e − c_v (v̄ + ‖V̂‖)² r − c_w (w̄ + ‖Ŵ‖)² r,
     Ŵ̇ = Γ_w (σ̂ − σ̂' V̂ᵀX) rᵀ, V̂̇ = Γ_v X rᵀ Ŵᵀ σ̂' (5.37)–(5.38).
-    ``thesis``: σ̂' = 0.5 (1 − σ²), no σ-modification, spectral norms (SPEC rows 1, 3, 7).
+    ``thesis``: σ̂' = 0.5 (1 − σ²), no σ-modification, spectral norms (docs/conventions.md §5.1, §5.3, §5.7).
     ``corrected``: σ̂' = σ (1 − σ), σ-modification −Γ_w σ_w Ŵ, −Γ_v σ_v V̂ (5.44)–(5.45),
     Frobenius norms as in the proof (5.40)–(5.47).
     """

@@ -3,7 +3,7 @@
 Both are frozen dataclasses whose methods take and return numpy arrays; the same
 arithmetic runs inside the compiled closed loop (:mod:`neuroadapt._kernels.plants`).
 
-Naming note (SPEC §1): p1 = 3.473, p2 = 0.242 (the cos q2 coefficient) and
+Naming note (docs/conventions.md §2.1): p1 = 3.473, p2 = 0.242 (the cos q2 coefficient) and
 p3 = 0.196 (= M22) follow the thesis.  This is the direct-drive arm of Dixon, Behal,
 Dawson et al., whose books call the cos coefficient p3 and M22 p2: the same matrix
 with the names swapped.

@@ -30,6 +30,56 @@ LABELS = {"pid": "PID", "state_feedback": "State feedback", "adaptive": "Classic
           "open_loop": "Open loop"}
 
 
+#: One colour per controller kind (Okabe & Ito's colour-blind-safe palette), the same in
+#: every figure, report and sweep of the project.
+COLOURS = {"pid": "#e69f00", "state_feedback": "#56b4e9", "adaptive": "#009e73", "composite": "#cc79a7",
+           "slnn": "#0072b2", "mlnn": "#d55e00", "open_loop": "#7f7f7f"}
+
+#: Line style per variant: solid for the thesis's code (and the laws with one variant),
+#: dashed for the corrected SLNN / MLNN (docs/conventions.md §5).
+LINESTYLES = {None: "-", "thesis": "-", "corrected": "--"}
+
+#: Line styles for further controllers of the same kind and variant in one figure.
+_EXTRA_LINESTYLES = (":", "-.", (0, (5, 1, 1, 1, 1, 1)), (0, (1, 3)))
+
+
+def style(kind: str, variant: str | None = None) -> dict:
+    """Colour and line style of a controller: ``{"color": …, "linestyle": …}``.
+
+    Parameters
+    ----------
+    kind : str
+        Controller kind (``"pid"``, ``"mlnn"``, …).
+    variant : str, optional
+        ``"thesis"`` or ``"corrected"`` (SLNN, MLNN).
+    """
+    return {"color": COLOURS.get(kind, "#000000"), "linestyle": LINESTYLES.get(variant, "-")}
+
+
+def styles(controllers: Mapping[str, tuple[str, str | None]]) -> dict[str, dict]:
+    """Styles of the controllers of one figure or report, keyed by their labels.
+
+    ``controllers`` maps each label to its (kind, variant).  Labels of the same kind and
+    variant (e.g. one law at two gains) keep the colour and get further line styles, in
+    the mapping's order, so that every line of a report stays distinguishable and each
+    label has the same style in all its figures.
+    """
+    out, seen = {}, {}
+    for label, (kind, variant) in controllers.items():
+        st = style(kind, variant)
+        n = seen.get((kind, variant), 0)
+        if n:
+            st["linestyle"] = _EXTRA_LINESTYLES[(n - 1) % len(_EXTRA_LINESTYLES)]
+        seen[(kind, variant)] = n + 1
+        out[label] = st
+    return out
+
+
+def _controller(result: "Result") -> tuple[str, str | None]:
+    c = result.scenario.controller
+    return c.kind, getattr(c, "variant", None)
+
+
 def _figure(figsize: tuple[float, float]) -> "Figure":
     from matplotlib.figure import Figure
 
@@ -66,6 +116,14 @@ def _finish(ax: "Axes", ylabel: str, title: str | None = None, legend: bool = Tr
     ax.grid(True, alpha=0.3)
     if legend and ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="best")
+
+
+#: Axis label of the norms of θ̂, Ŵ, V̂.  The entries of θ̂ have different units (kg m²,
+#: N m s, …) and those of Ŵ, V̂ the units of whatever they multiply, so their Frobenius
+#: norms have no single unit; they are plotted as the plain numbers of the SI values.
+NORM_LABEL = "Frobenius norm (mixed units: SI values of the entries)"
+
+_MARKERS = ("o", "s", "^", "v", "D")
 
 
 def _state_norms(result: "Result") -> dict[str, np.ndarray]:
@@ -157,7 +215,7 @@ def plot_result(result: "Result", fig: "Figure | None" = None) -> "Figure":
     if "norms" in ax:
         for name, v in norms.items():
             ax["norms"].plot(t, v[sl], label=name)
-        _finish(ax["norms"], "norm [SI units of the estimate]", "Parameter / weight norms")
+        _finish(ax["norms"], NORM_LABEL, "Parameter / weight norms (Frobenius)")
     return fig
 
 
@@ -165,12 +223,13 @@ def _overlay(results: Mapping[str, "Result"], signal, ylabel: str, title: str,
              log: bool = False) -> "Figure":
     fig = _figure((8.0, 4.2))
     ax = fig.subplots()
+    st = styles({name: _controller(res) for name, res in results.items()})
     for name, res in results.items():
         y = signal(res)
         if y is None:
             continue
         sl = decimate(res.t.size)
-        ax.plot(res.t[sl], y[sl], lw=1.0, label=name)
+        ax.plot(res.t[sl], y[sl], lw=1.2, label=name, **st[name])
     if log:
         ax.set_yscale("log", nonpositive="mask")
     _finish(ax, ylabel, title)
@@ -198,35 +257,39 @@ def plot_overlay(results: Mapping[str, "Result"]) -> dict[str, "Figure"]:
     first = next(iter(results.values()))
     n = first.q.shape[1]
     figs: dict[str, "Figure"] = {}
+    st = styles({name: _controller(res) for name, res in results.items()})
     fig = _figure((8.0, 3.0 * n))
     axes = fig.subplots(n, 1, squeeze=False)[:, 0]
     sl0 = decimate(first.t.size)
     for j, ax in enumerate(axes):
-        ax.plot(first.t[sl0], first.q_des[sl0, j], "k--", lw=1.4, label="q_d")
+        ax.plot(first.t[sl0], first.q_des[sl0, j], color="k", ls=(0, (1, 1)), lw=1.4, label="desired q_d")
         for name, res in results.items():
             sl = decimate(res.t.size)
-            ax.plot(res.t[sl], res.q[sl, j], lw=1.0, label=name)
-        _finish(ax, f"q{j + 1} [rad]", f"Joint {j + 1} tracking")
+            ax.plot(res.t[sl], res.q[sl, j], lw=1.0, label=name, **st[name])
+        _finish(ax, f"joint angle q{j + 1} [rad]", f"Joint {j + 1} tracking")
     figs["tracking"] = fig
-    figs["error_norm"] = _overlay(results, lambda r: r.e_norm, "‖e‖ [rad]", "Tracking error norm ‖e(t)‖")
-    figs["error_norm_log"] = _overlay(results, lambda r: r.e_norm, "‖e‖ [rad] (log scale)",
+    figs["error_norm"] = _overlay(results, lambda r: r.e_norm, "tracking error ‖e‖ [rad]",
+                                  "Tracking error norm ‖e(t)‖")
+    figs["error_norm_log"] = _overlay(results, lambda r: r.e_norm, "tracking error ‖e‖ [rad], log scale",
                                       "Tracking error norm ‖e(t)‖, log scale", log=True)
-    figs["filtered_error_norm"] = _overlay(results, lambda r: r.r_norm, "‖r‖ [rad/s]",
+    figs["filtered_error_norm"] = _overlay(results, lambda r: r.r_norm, "filtered error ‖r‖ [rad/s]",
                                            "Filtered tracking error norm ‖r(t)‖")
-    figs["torque"] = _overlay(results, lambda r: np.linalg.norm(r.tau, axis=1), "‖τ‖ [N m]",
-                              "Control torque norm ‖τ(t)‖")
+    figs["torque"] = _overlay(results, lambda r: np.linalg.norm(r.tau, axis=1), "controller torque ‖τ‖ [N m]",
+                              "Control torque norm ‖τ(t)‖ (the command, before the actuator)")
     if any(r.has_estimate for r in results.values()):
         figs["estimation_error"] = _overlay(
-            results, lambda r: estimation_error(r) if r.has_estimate else None, "‖f̂ − f‖ [N m]",
+            results, lambda r: estimation_error(r) if r.has_estimate else None, "estimation error ‖f̂ − f‖ [N m]",
             "Estimation error of the unknown dynamics ‖f̂(t) − f(t)‖")
     if any(_state_norms(r) for r in results.values()):
         fig = _figure((8.0, 4.2))
         ax = fig.subplots()
         for name, res in results.items():
             sl = decimate(res.t.size)
-            for key, v in _state_norms(res).items():
-                ax.plot(res.t[sl], v[sl], lw=1.0, label=f"{name}: {key}")
-        _finish(ax, "norm [SI units of the estimate]", "Parameter and weight norms")
+            for i, (key, v) in enumerate(_state_norms(res).items()):
+                # the controller's colour; its estimates told apart by the marker
+                ax.plot(res.t[sl], v[sl], lw=1.0, label=f"{name}: {key}", marker=_MARKERS[i % len(_MARKERS)],
+                        markevery=0.1, ms=4, **st[name])
+        _finish(ax, NORM_LABEL, "Parameter and weight norms (Frobenius)")
         figs["weight_norm"] = fig
     return figs
 
@@ -247,11 +310,13 @@ def plot_tracking(result: "Result", title: str) -> "Figure":
     axes = fig.subplots(n + 1, 1, sharex=True)
     sl = decimate(result.t.size)
     t = result.t[sl]
+    st = style(*_controller(result))
+    joint_colours = [st["color"], "0.3"]
     for j in range(n):
-        axes[j].plot(t, result.q_des[sl, j], "k--", lw=1.4, label=f"desired q_d{j + 1}")
-        axes[j].plot(t, result.q[sl, j], lw=1.0, label=f"actual q{j + 1}")
-        _finish(axes[j], f"q{j + 1} [rad]")
-        axes[-1].plot(t, result.e[sl, j], lw=1.0, label=f"e{j + 1}")
+        axes[j].plot(t, result.q_des[sl, j], color="k", ls=(0, (1, 1)), lw=1.4, label=f"desired q_d{j + 1}")
+        axes[j].plot(t, result.q[sl, j], lw=1.0, label=f"actual q{j + 1}", **st)
+        _finish(axes[j], f"joint angle q{j + 1} [rad]")
+        axes[-1].plot(t, result.e[sl, j], lw=1.0, color=joint_colours[j % 2], ls=st["linestyle"], label=f"e{j + 1}")
     _finish(axes[-1], "tracking error e [rad]")
     fig.suptitle(title, fontsize=11)
     return fig
@@ -333,6 +398,71 @@ def plot_inverse_deadzone(dbar_plus: float, dbar_minus: float, d_plus: Sequence[
     return fig
 
 
+#: The PNG text key under which every figure the project writes keeps its axes' labels and
+#: its legend's styles (:func:`describe`), so that tests and tools can read them back.
+METADATA_KEY = "neuroadapt:axes"
+
+
+#: The gid of an axis whose ticks name things (controllers, gains) rather than values.
+CATEGORICAL = "categorical"
+
+
+def describe(fig: "Figure") -> list[dict]:
+    """The visible axes of a figure: labels, title, whether an axis is categorical, and
+    the colour and line style of every legend entry.
+
+    Returns
+    -------
+    list of dict
+        One dict per visible axes: ``xlabel``, ``ylabel``, ``title``, ``xcategorical``,
+        ``ycategorical`` and ``legend`` (label → ``{"color": "#rrggbb", "linestyle": …}``).
+    """
+    from matplotlib.category import StrCategoryFormatter
+    from matplotlib.colors import to_hex
+    from matplotlib.container import Container
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import FixedFormatter
+
+    def categorical(axis) -> bool:
+        return (isinstance(axis.get_major_formatter(), (FixedFormatter, StrCategoryFormatter))
+                or axis.get_gid() == CATEGORICAL)
+
+    def entry(h) -> dict:
+        if isinstance(h, Container):  # an errorbar: its data line
+            h = h[0]
+        if isinstance(h, Line2D):
+            return {"color": to_hex(h.get_color()), "linestyle": str(h.get_linestyle())}
+        fc = np.atleast_2d(h.get_facecolor())  # a scatter or a patch
+        return {"color": to_hex(fc[0]) if fc.size else "none", "linestyle": "none"}
+
+    out = []
+    for ax in fig.axes:
+        if not ax.get_visible() or not ax.axison:
+            continue
+        handles, labels = ax.get_legend_handles_labels()
+        out.append({"xlabel": ax.get_xlabel(), "ylabel": ax.get_ylabel(), "title": ax.get_title(),
+                    "xcategorical": categorical(ax.xaxis), "ycategorical": categorical(ax.yaxis),
+                    "legend": {lb: entry(h) for h, lb in zip(handles, labels)}})
+    return out
+
+
+def png_metadata(fig: "Figure") -> dict:
+    """``savefig(..., metadata=…)`` of a PNG: no software stamp, the :func:`describe` JSON."""
+    import json
+
+    return {"Software": None, METADATA_KEY: json.dumps(describe(fig), sort_keys=True, ensure_ascii=True)}
+
+
+def read_metadata(png: str | Path) -> list[dict]:
+    """:func:`describe` of a figure, read back from a PNG the project wrote."""
+    import json
+
+    from PIL import Image
+
+    with Image.open(png) as im:
+        return json.loads(im.text[METADATA_KEY])
+
+
 def save_figure(fig: "Figure", base: str | Path, dpi: int = 100) -> list[Path]:
     """Write ``base.png`` and ``base.svg`` (deterministic: no dates, fixed SVG ids).
 
@@ -356,10 +486,11 @@ def save_figure(fig: "Figure", base: str | Path, dpi: int = 100) -> list[Path]:
     base.parent.mkdir(parents=True, exist_ok=True)
     png, svg = base.with_name(base.name + ".png"), base.with_name(base.name + ".svg")
     with matplotlib.rc_context({"svg.hashsalt": "neuroadapt", "svg.fonttype": "path"}):
-        fig.savefig(png, dpi=dpi, metadata={"Software": None})
+        fig.savefig(png, dpi=dpi, metadata=png_metadata(fig))
         fig.savefig(svg, metadata={"Date": None, "Creator": None})
     return [png, svg]
 
 
-__all__ = ["LABELS", "MAX_POINTS", "decimate", "estimation_error", "label", "plot_deadzone",
+__all__ = ["COLOURS", "LABELS", "LINESTYLES", "MAX_POINTS", "METADATA_KEY", "NORM_LABEL", "decimate", "describe",
+           "png_metadata", "read_metadata", "style", "styles", "estimation_error", "label", "plot_deadzone",
            "plot_inverse_deadzone", "plot_overlay", "plot_result", "plot_tracking", "save_figure"]

@@ -70,7 +70,7 @@ class Plant(Config):
 class Deadzone(Config):
     """Input deadzone (3.1) with widths d⁺(t) > 0 > d⁻(t).
 
-    Default profile (SPEC §2): d⁺ = 0.35 + 0.05 sin(0.5 t), d⁻ = −0.14 − 0.04 sin(0.7 t),
+    Default profile (docs/conventions.md §3.1): d⁺ = 0.35 + 0.05 sin(0.5 t), d⁻ = −0.14 − 0.04 sin(0.7 t),
     the same on every joint.
     """
 

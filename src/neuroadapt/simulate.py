@@ -163,6 +163,13 @@ def _diverged(a: Assembled, t: float, x: np.ndarray, bound: float) -> Simulation
     return SimulationDiverged(t, state, bound)
 
 
+def saturation_limit(s: Scenario) -> np.ndarray | None:
+    """u_max per joint if the actuator chain saturates, else None (``sat_fraction``)."""
+    if "saturation" not in s.actuator.chain:
+        return None
+    return np.broadcast_to(np.asarray(s.actuator.saturation.u_max, dtype=float), (s.plant.n,)).copy()
+
+
 def _rk4(s: Scenario, a: Assembled):
     sim = s.simulation
     N = sim.n_steps
@@ -175,7 +182,8 @@ def _rk4(s: Scenario, a: Assembled):
     if status != _l.OK:
         raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
     t = np.arange(n_rec) * (sim.dt * sim.stride)
-    return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, s.controller.kind in ESTIMATING)
+    return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, s.controller.kind in ESTIMATING,
+                                                         saturation_limit(s) is not None)
 
 
 def _solve_ivp(s: Scenario, a: Assembled):
@@ -209,7 +217,8 @@ def _solve_ivp(s: Scenario, a: Assembled):
         aux[:, i] = _l.rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1][:_l.N_AUX]
     has_est = s.controller.kind in ESTIMATING
     m = _metrics.from_signals(t_rec, aux[_l.E], aux[_l.R], aux[_l.TAU], aux[_l.U],
-                              aux[_l.F_HAT] if has_est else None, aux[_l.F_TRUE] if has_est else None)
+                              aux[_l.F_HAT] if has_est else None, aux[_l.F_TRUE] if has_est else None,
+                              aux[_l.TAU_IN], saturation_limit(s))
     m["nfev"] = int(sol.nfev)
     return t_rec, X, aux, m
 
@@ -265,7 +274,8 @@ def _pad_rows(arrays: list[np.ndarray]) -> np.ndarray:
 
 def _batch_metrics(s: Scenario, a: Assembled, acc: np.ndarray, x_end: np.ndarray) -> dict:
     """The metrics of :func:`simulate` from a batch row (same formulas, same order)."""
-    m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1, s.controller.kind in ESTIMATING)
+    m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1, s.controller.kind in ESTIMATING,
+                                   saturation_limit(s) is not None)
     err = _theta_error(s, a, x_end[None, :])
     if err is not None:
         m["theta_error_final"] = float(err[-1])

@@ -17,7 +17,7 @@ import numpy as np
 
 #: Metrics summarised (those present in the table).
 SUMMARY_METRICS = ("ise", "iae", "itae", "raw_ise", "raw_itae", "rms_e", "max_e", "rms_tau", "max_tau",
-                   "int_tau2", "tv_u", "rms_est_error")
+                   "rms_tau_in", "sat_fraction", "int_tau2", "tv_u", "rms_est_error")
 _STATS = ("n", "n_ok", "divergence_rate", "mean", "std", "median", "q05", "q95", "worst")
 
 
@@ -52,7 +52,7 @@ def _g(v) -> str:
 
 
 def gains_statement(plan) -> str:
-    """Plain statement of the feedback gains on r of the compared controllers (SPEC §7)."""
+    """Plain statement of the feedback gains on r of the compared controllers (docs/conventions.md §8.4)."""
     parts = []
     for lb, s in plan.bases.items():
         c = s.controller
@@ -66,7 +66,7 @@ def gains_statement(plan) -> str:
             parts.append(f"{lb}: K = {_g(c.K)} on r")
     text = ("The thesis compares controllers at unequal gains: with its gains the multilayer NN's robust "
             "terms give an effective feedback gain on r of at least 70, against K = 5 for the adaptive and "
-            "single-layer NN controllers (SPEC §7). A lower error at a higher gain is not a like-for-like win; "
+            "single-layer NN controllers (docs/conventions.md §8.4). A lower error at a higher gain is not a like-for-like win; "
             "read error beside effort (the Pareto plot), or set match_effort. Gains in this sweep: "
             + "; ".join(parts) + ".")
     eff = getattr(plan, "effort", None)
@@ -83,26 +83,80 @@ def _ok(df):
     return df[df["status"] == "ok"]
 
 
+#: Axis labels of the metrics the figures plot (quantity and unit, docs/conventions.md §7).
+AXIS = {"ise": "ISE = ∫‖e‖² dt [rad² s]", "itae": "ITAE = ∫t‖e‖₁ dt [rad s²]", "rms_tau": "RMS torque τ [N m]"}
+
+
+def _styles(df, labels) -> dict[str, dict]:
+    """One style per controller label (neuroadapt.plots.styles), from the table's kind and variant."""
+    from .plots import styles
+
+    kv = {}
+    for lb in labels:
+        sub = df[df["controller"] == lb]
+        kind = str(sub["kind"].iloc[0]) if len(sub) and "kind" in sub else lb
+        variant = (str(sub["variant"].iloc[0]) or None) if len(sub) and "variant" in sub else None
+        kv[lb] = (kind, variant)
+    return styles(kv)
+
+
+def field_axis_label(path: str, base=None) -> str:
+    """Axis label of a swept field: its path and the unit from the scenario schema's
+    description (``[N m]`` …), e.g. ``actuator.deadzone.d_plus [N m]``.
+
+    ``base`` (a Scenario) resolves the controller's fields; a field whose description
+    gives no unit is labelled "(unit: see docs/scenario.md)".
+    """
+    import re
+
+    parts = path.split(".")
+    if parts and parts[-1].isdigit():  # one entry of a vector field
+        parts = parts[:-1]
+    unit = None
+    if base is not None:
+        obj = base
+        try:
+            for part in parts[:-1]:
+                obj = getattr(obj, part)
+            desc = type(obj).model_fields[parts[-1]].description or ""
+            found = re.findall(r"\[([^\]]+)\]", desc)
+            unit = found[-1] if found else None
+        except (AttributeError, KeyError):
+            unit = None
+    return f"{path} [{unit}]" if unit else f"{path} (unit: see docs/scenario.md)"
+
+
 def fig_box(df, labels):
     import matplotlib.pyplot as plt
 
+    from .plots import CATEGORICAL
+
     ok = _ok(df)
+    st = _styles(df, labels)
     fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")
     for ax, m in zip(axes, ("ise", "itae")):
         data = [ok.loc[ok["controller"] == lb, m].to_numpy() for lb in labels]
         keep = [(lb, d) for lb, d in zip(labels, data) if d.size]
         if keep:
-            ax.violinplot([d for _, d in keep], showextrema=False)
-            ax.boxplot([d for _, d in keep], widths=0.15)
+            parts = ax.violinplot([d for _, d in keep], showextrema=False)
+            for body, (lb, _) in zip(parts["bodies"], keep):
+                body.set_facecolor(st[lb]["color"])
+                body.set_alpha(0.35)
+            box = ax.boxplot([d for _, d in keep], widths=0.15)
+            for line, (lb, _) in zip(box["medians"], keep):
+                line.set_color(st[lb]["color"])
+                line.set_linestyle(st[lb]["linestyle"])
             ax.set_xticks(range(1, len(keep) + 1), [lb for lb, _ in keep])
+            ax.xaxis.set_gid(CATEGORICAL)  # the ticks name controllers
             if min(d.min() for _, d in keep) > 0:
                 ax.set_yscale("log")
         ax.set_title(f"{m.upper()} over the samples (not diverged)")
-        ax.set_ylabel(m)
+        ax.set_xlabel("controller")
+        ax.set_ylabel(AXIS[m])
     return fig
 
 
-def fig_vs_fields(df, labels, metric="ise"):
+def fig_vs_fields(df, labels, metric="ise", base=None):
     import matplotlib.pyplot as plt
 
     fields = [c for c in df.columns if c.startswith("in:")
@@ -112,18 +166,21 @@ def fig_vs_fields(df, labels, metric="ise"):
     rows = -(-n // cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.3 * rows), layout="constrained", squeeze=False)
     ok = _ok(df)
+    st = _styles(df, labels)
     for ax, f in zip(axes.flat, fields):
         for lb in labels:
             sub = ok[ok["controller"] == lb]
-            ax.scatter(sub[f], sub[metric], s=10, label=lb, alpha=0.7)
-        ax.set_xlabel(f[3:])
-        ax.set_ylabel(metric)
+            ax.scatter(sub[f], sub[metric], s=10, label=lb, alpha=0.7, color=st[lb]["color"],
+                       marker="o" if st[lb]["linestyle"] == "-" else "^")
+        ax.set_xlabel(field_axis_label(f[3:], base))
+        ax.set_ylabel(AXIS[metric])
         if len(ok) and (ok[metric] > 0).all():
             ax.set_yscale("log")
     for ax in list(axes.flat)[len(fields):]:
         ax.axis("off")
     if not fields:
         axes.flat[0].text(0.5, 0.5, "no numeric swept field", ha="center", va="center")
+        axes.flat[0].set_axis_off()
     if axes.flat[0].get_legend_handles_labels()[0]:
         axes.flat[0].legend(fontsize=7)
     return fig
@@ -133,12 +190,14 @@ def fig_effort_scatter(df, labels):
     import matplotlib.pyplot as plt
 
     ok = _ok(df)
+    st = _styles(df, labels)
     fig, ax = plt.subplots(figsize=(6, 4.5), layout="constrained")
     for lb in labels:
         sub = ok[ok["controller"] == lb]
-        ax.scatter(sub["rms_tau"], sub["ise"], s=12, alpha=0.7, label=lb)
-    ax.set_xlabel("RMS torque [N m]")
-    ax.set_ylabel("ISE")
+        ax.scatter(sub["rms_tau"], sub["ise"], s=12, alpha=0.7, label=lb, color=st[lb]["color"],
+                   marker="o" if st[lb]["linestyle"] == "-" else "^")
+    ax.set_xlabel(AXIS["rms_tau"])
+    ax.set_ylabel(AXIS["ise"])
     if len(ok) and (ok["ise"] > 0).all():
         ax.set_yscale("log")
     ax.set_title("Error against effort, every sample")
@@ -162,6 +221,7 @@ def fig_pareto(df, labels, target=None):
     import matplotlib.pyplot as plt
 
     ok = _ok(df)
+    st = _styles(df, labels)
     fig, ax = plt.subplots(figsize=(6, 4.5), layout="constrained")
     med = []
     for lb in labels:
@@ -172,7 +232,8 @@ def fig_pareto(df, labels, target=None):
         mx, my = np.median(x), np.median(y)
         xe = [[mx - np.quantile(x, 0.05)], [np.quantile(x, 0.95) - mx]]
         ye = [[my - np.quantile(y, 0.05)], [np.quantile(y, 0.95) - my]]
-        ax.errorbar([mx], [my], xerr=xe, yerr=ye, fmt="o", capsize=3, label=lb)
+        ax.errorbar([mx], [my], xerr=xe, yerr=ye, fmt="o" if st[lb]["linestyle"] == "-" else "^", capsize=3,
+                    label=lb, color=st[lb]["color"])
         med.append((lb, mx, my))
     if med:
         xs, ys = np.array([m[1] for m in med]), np.array([m[2] for m in med])
@@ -180,8 +241,8 @@ def fig_pareto(df, labels, target=None):
         ax.plot(xs[f], ys[f], "k--", lw=1, label="Pareto front (medians)")
     if target is not None:
         ax.axvline(target, color="grey", lw=0.8, ls=":", label=f"matched RMS τ = {target:g}")
-    ax.set_xlabel("RMS torque [N m] (median, 5–95 %)")
-    ax.set_ylabel("ISE (median, 5–95 %)")
+    ax.set_xlabel("RMS torque τ [N m] (median, 5–95 %)")
+    ax.set_ylabel("ISE = ∫‖e‖² dt [rad² s] (median, 5–95 %)")
     if len(ok) and (ok["ise"] > 0).all():
         ax.set_yscale("log")
     ax.set_title("Error–effort Pareto plot")
@@ -194,12 +255,41 @@ def _save(fig, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, metadata={"Software": None})
+    from .plots import png_metadata
+
+    fig.savefig(buf, format="png", dpi=110, metadata=png_metadata(fig))
     plt.close(fig)
     data = buf.getvalue()
     tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
     tmp.write_bytes(data)
     os.replace(tmp, path)
+
+
+def summary_view(summ) -> list[dict]:
+    """The summary for people: one row per controller × metric, the metric in words with
+    its unit, 4 significant digits (summary.csv keeps every statistic at full precision)."""
+    from .metrics import heading
+
+    out = []
+    for r in summ.to_dict("records"):
+        def num(k):
+            v = r[k]
+            return None if isinstance(v, float) and math.isnan(v) else v
+
+        def pm(a, b):
+            from ._format import fmt
+
+            return "—" if num(a) is None else f"{fmt(num(a))} ± {fmt(num(b))}"
+
+        def span(a, b):
+            from ._format import fmt
+
+            return "—" if num(a) is None else f"{fmt(num(a))} – {fmt(num(b))}"
+
+        out.append({"controller": r["controller"], "metric": heading(r["metric"]),
+                    "not diverged": f"{r['n_ok']} of {r['n']}", "median": num("median"),
+                    "5 % – 95 %": span("q05", "q95"), "worst": num("worst"), "mean ± std": pm("mean", "std")})
+    return out
 
 
 def blocks(plan, summ, figures: dict[str, str]) -> list:
@@ -212,8 +302,7 @@ def blocks(plan, summ, figures: dict[str, str]) -> list:
              + ", ".join(f"{k} = {v}" for k, v in p.model_dump().items()
                          if k not in ("path", "kind", "mode", "per_entry") and v is not None)
              + (", per entry" if p.per_entry else "") for p in d.params]
-    rows = [{k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in r.items()}
-            for r in summ.to_dict("records")]
+    rows = summary_view(summ)
     captions = {"box_ise_itae.png": "ISE and ITAE per controller (violin and box, samples not diverged).",
                 "ise_vs_fields.png": "ISE against each swept field.",
                 "itae_vs_fields.png": "ITAE against each swept field.",
@@ -225,7 +314,8 @@ def blocks(plan, summ, figures: dict[str, str]) -> list:
                  "Statistics over the samples that did not diverge; `worst` is the largest value."),
             Bullets(dists or ["no swept field (repeated nominal runs)"]),
             Para("**Unequal gains.** " + gains_statement(plan)),
-            Table(rows, ["controller", "metric", *_STATS]),
+            Table(rows),
+            Para("summary.csv has every statistic at full precision."),
             *[Image(path, captions.get(Path(path).name, Path(path).name)) for path in figures.values()]]
 
 
@@ -244,9 +334,10 @@ def write_outputs(plan, df, out: Path) -> dict[str, Path]:
     figdir = out / "figures"
     figdir.mkdir(exist_ok=True)
     target = plan.definition.match_effort if plan.effort else None
+    base = next(iter(plan.bases.values()), None)
     figures = {}
-    for name, fig in (("box_ise_itae.png", fig_box(df, labels)), ("ise_vs_fields.png", fig_vs_fields(df, labels)),
-                      ("itae_vs_fields.png", fig_vs_fields(df, labels, "itae")),
+    for name, fig in (("box_ise_itae.png", fig_box(df, labels)), ("ise_vs_fields.png", fig_vs_fields(df, labels, "ise", base)),
+                      ("itae_vs_fields.png", fig_vs_fields(df, labels, "itae", base)),
                       ("ise_vs_rms_tau.png", fig_effort_scatter(df, labels)),
                       ("pareto.png", fig_pareto(df, labels, target))):
         paths[name] = figdir / name

@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from . import tune as _t
+from .plots import png_metadata
 
 #: Minimum completed trials before parameter importances are computed, and the top
 #: quantile of trials PED-ANOVA contrasts with all of them (so at least two trials).
@@ -25,11 +26,18 @@ IMPORTANCE_QUANTILE = 0.2
 
 
 def _fmt(v: Any) -> str:
-    if v is None or (isinstance(v, float) and math.isnan(v)):
-        return "—"
-    if isinstance(v, float):
-        return f"{v:.4g}"
-    return str(v)
+    from ._format import fmt
+
+    return fmt(v)
+
+
+def _metric(k: str) -> str:
+    """A metric of the before/after table in words with its unit."""
+    from .metrics import UNITS, heading
+
+    if k == "cost":
+        return "cost J = error + w·effort (units of the error)"
+    return heading(k) if k in UNITS else k
 
 
 def before_after_rows(before: dict, after: dict) -> list[list[str]]:
@@ -49,7 +57,7 @@ def before_after_rows(before: dict, after: dict) -> list[list[str]]:
         rows.append(["nominal", "infeasible because", before["reason"] or "—", after["reason"] or "—", "—"])
     for k in ("cost",) + _t.COLUMNS[1:]:
         a, b = before["nominal"].get(k), after["nominal"].get(k)
-        rows.append(["nominal", k, _fmt(a), _fmt(b), ratio(a, b)])
+        rows.append(["nominal", _metric(k), _fmt(a), _fmt(b), ratio(a, b)])
     hb, ha = before["holdout"], after["holdout"]
     if ha or hb:
         n = ha.get("n", hb.get("n"))
@@ -64,7 +72,7 @@ def before_after_rows(before: dict, after: dict) -> list[list[str]]:
                 continue
             fa = f"{_fmt(a['mean'])} ± {_fmt(a['std'])} (q90 {_fmt(a['q90'])})" if a else "—"
             fb = f"{_fmt(b['mean'])} ± {_fmt(b['std'])} (q90 {_fmt(b['q90'])})" if b else "—"
-            rows.append([label, k, fa, fb, ratio(a["mean"] if a else None, b["mean"] if b else None)])
+            rows.append([label, _metric(k), fa, fb, ratio(a["mean"] if a else None, b["mean"] if b else None)])
     return rows
 
 
@@ -80,8 +88,10 @@ def trial_rows(study) -> list[dict]:
     return out
 
 
-def history_figure(study, before_value: float, path: Path, before_label: str = "starting gains") -> None:
-    """Objective per trial, best so far, failed trials, and the starting gains' value."""
+def history_figure(study, before_value: float, path: Path, before_label: str = "starting gains",
+                   objective_label: str = "objective J (units of its error metric)", colour: str = "tab:blue") -> None:
+    """Objective per trial, best so far, failed trials, and the starting gains' value
+    (``colour``: the tuned controller's, neuroadapt.plots.style)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -97,12 +107,12 @@ def history_figure(study, before_value: float, path: Path, before_label: str = "
     failed = [tr.number for tr in study.get_trials(deepcopy=False) if tr.state.name in ("FAIL", "PRUNED")]
     if done:
         x, y = zip(*sorted(done))
-        ax.plot(x, y, "o", ms=4, color="tab:blue", label="trial")
+        ax.plot(x, y, "o", ms=4, color=colour, label="trial")
         best, run = [], math.inf
         for v in y:
             run = min(run, v)
             best.append(run)
-        ax.step(x, best, where="post", color="tab:orange", label="best so far")
+        ax.step(x, best, where="post", color="k", label="best so far")
         positive = all(v > 0 for v in y) and (not math.isfinite(before_value) or before_value > 0)
         if positive:
             ax.set_yscale("log")
@@ -110,13 +120,13 @@ def history_figure(study, before_value: float, path: Path, before_label: str = "
         ax.axhline(before_value, ls="--", color="tab:gray", label=before_label)
     for i, n in enumerate(failed):
         ax.axvline(n, color="tab:red", alpha=0.25, lw=1, label="failed / pruned" if i == 0 else None)
-    ax.set_xlabel("trial")
-    ax.set_ylabel("objective")
+    ax.set_xlabel("trial number (count)")
+    ax.set_ylabel(objective_label)
     ax.set_title(f"optimisation history — study {study.study_name}")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, metadata=png_metadata(fig))
     plt.close(fig)
 
 
@@ -151,10 +161,11 @@ def importance_figure(imp: dict[str, float], path: Path) -> None:
     names = list(imp)[::-1]
     fig, ax = plt.subplots(figsize=(7, 0.5 * len(names) + 1.5), dpi=110)
     ax.barh(names, [imp[n] for n in names], color="tab:blue")
-    ax.set_xlabel("PED-ANOVA importance (normalised)")
+    ax.set_xlabel("PED-ANOVA importance (normalised, sums to 1)")
+    ax.set_ylabel("tuned gain (name)")
     ax.set_title("parameter importance")
     fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, metadata=png_metadata(fig))
     plt.close(fig)
 
 
@@ -190,8 +201,14 @@ def write(t: "_t.Tuning", study, out: Path) -> dict:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(trials)
+    from .metrics import UNITS
+    from .plots import style
+
+    o = t.spec.objective
     history_figure(study, before["objective"], out / "history.png",
-                   "starting gains" + (" (infeasible)" if before["reason"] else ""))
+                   "starting gains" + (" (infeasible)" if before["reason"] else ""),
+                   f"objective J, {o.error.upper()}" + (f" + {o.effort_weight:g}·{o.effort}" if o.effort != "none" else "")
+                   + f" ({UNITS[o.error]})", style(t.base.controller.kind, getattr(t.base.controller, "variant", None))["color"])
     imp, why = importances(study, len(t.params))
     if imp is not None:
         importance_figure(imp, out / "importance.png")

@@ -227,6 +227,18 @@ def joint_step(ap, j, n, tau, d_plus, d_minus, hs, step, commit):
 
 
 @njit(cache=True, _nrt=False, inline='always')
+def saturation_limit(ap, j, n):
+    """u_max of joint ``j`` of the chain's first saturation element, 0.0 if there is none."""
+    c0 = int(ap[CHAIN_AT])
+    i = c0 + 1
+    for _ in range(int(ap[c0])):
+        if int(ap[i]) == EL_SATURATION:
+            return ap[i + 3 + j]
+        i += 3 + int(ap[i + 2])
+    return 0.0
+
+
+@njit(cache=True, _nrt=False, inline='always')
 def apply_rows(ap, sig, tau_row, u_row, tau_in_row, dp_row, dm_row, hs, commit):
     """:func:`joint_step` for every joint on rows of the signal array ``sig`` (the
     widths already in rows ``dp_row``, ``dm_row``).

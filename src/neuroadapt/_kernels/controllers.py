@@ -39,7 +39,7 @@ LEAK_NONE = 0
 LEAK_SIGMA = 1
 LEAK_SIGMA_E = 2
 
-DERIV_THESIS = 0  # 0.5 (1 − σ²), the MLNN block's formula (SPEC row 1)
+DERIV_THESIS = 0  # 0.5 (1 − σ²), the MLNN block's formula (docs/conventions.md §5.1)
 DERIV_LOGISTIC = 1  # σ (1 − σ)
 
 # ``warm`` carries values from one evaluation to the next: the warm start of the

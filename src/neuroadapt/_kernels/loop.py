@@ -26,9 +26,11 @@ N_AUX = 12
 
 # Accumulated metrics, rows of ``acc`` (shape (N_ACC, n)), over every step t_k = k dt,
 # k = 0 … N.  Integrals by the trapezoidal rule; "raw" are the plain sample sums.
+# SUM_TAU_IN2: Σ τ_in² (the torque at the joint); SAT_STEPS: the steps in which the
+# command |u| exceeds the limit of the chain's first saturation element.
 (ISE, IAE, ITAE, RAW_SE, RAW_AE, RAW_TAE, SUM_TAU2, MAX_TAU, INT_TAU2, TV_U,
- SUM_EST2, SUM_R2, MAX_E) = range(13)
-N_ACC = 13
+ SUM_EST2, SUM_R2, MAX_E, SUM_TAU_IN2, SAT_STEPS) = range(15)
+N_ACC = 15
 
 OK = 0
 DIVERGED = 1
@@ -99,12 +101,18 @@ def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, co
 
 
 @njit(cache=True, _nrt=False)
-def accumulate(acc, aux, u_prev, k, n_steps, dt):
+def accumulate(acc, aux, u_prev, k, n_steps, dt, ap):
     """Add sample k (time k dt; signals ``aux``, previous command ``u_prev``) to the
-    metric accumulators."""
+    metric accumulators (``ap``: the actuator, for its saturation limit)."""
     t = k * dt
     w = 0.5 * dt if (k == 0 or k == n_steps) else dt
-    for j in range(u_prev.shape[0]):
+    n = u_prev.shape[0]
+    for j in range(n):
+        tau_in = aux[TAU_IN, j]
+        acc[SUM_TAU_IN2, j] += tau_in * tau_in
+        u_max = actuators.saturation_limit(ap, j, n)
+        if u_max > 0.0 and abs(aux[U, j]) > u_max:
+            acc[SAT_STEPS, j] += 1.0
         e = aux[E, j]
         ae = abs(e)
         tau = aux[TAU, j]
@@ -232,7 +240,7 @@ def steps(k_first, k_last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, strid
             first = stage == 0
             rhs(ts, xin, kout, sg, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, first, first)
             if first:
-                accumulate(acc, sig, u_prev, k, n_steps, dt)
+                accumulate(acc, sig, u_prev, k, n_steps, dt, ap)
                 for j in range(n):
                     u_prev[j] = sig[U, j]
                 if k == k_rec:

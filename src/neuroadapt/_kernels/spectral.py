@@ -1,5 +1,5 @@
 """Matrix norms of the MLNN's weight matrices: the spectral norm ‖A‖₂ (MATLAB
-``norm(A)``, SPEC row 7) by a warm-started Rayleigh-quotient step certified by the
+``norm(A)``, docs/conventions.md §5.7) by a warm-started Rayleigh-quotient step certified by the
 same LDLᵀ factorisation (inertia + Temple's inequality), and the Frobenius norm.
 
 Matrices are read in place from a flat array (row-major block ``a[ao:ao + m k]``),
@@ -455,7 +455,7 @@ def spectral_norm_flat(a, ao, m, k, v, vo, s):
 
 @njit(cache=True)
 def spectral_norm(A, v, s):
-    """Largest singular value σ₁ of A (m × k, C order), MATLAB ``norm(A)`` (SPEC row 7).
+    """Largest singular value σ₁ of A (m × k, C order), MATLAB ``norm(A)`` (docs/conventions.md §5.7).
 
     σ₁² = λ_max(G), G = AᵀA.  For k ≤ 2 in closed form,
     λ_max = (a + d)/2 + √(((a − d)/2)² + b²).  Otherwise one Rayleigh-quotient step

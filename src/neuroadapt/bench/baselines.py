@@ -4,7 +4,7 @@ These are independent transcriptions of the thesis's Simulink blocks (appendix A
 PLANT, AdaptiveController, MLNN) plus the deadzone (3.1), the inverse deadzone (3.2)
 (block Inv_DZ) and the path (5.50), written the way a user would write them by hand —
 they call nothing in :mod:`neuroadapt._kernels`, so they also cross-check the kernels.
-Only the initial state (which the thesis does not give; SPEC §4) is taken from the
+Only the initial state (which the thesis does not give; docs/conventions.md §4.3) is taken from the
 scenario.
 
 State layouts (the same as neuroadapt's, so that one x0 serves all):
@@ -20,12 +20,12 @@ import numpy as np
 
 # PLANT block (A.5)
 P1, P2, P3, FV1, FV2 = 3.473, 0.242, 0.196, 5.3, 1.1
-# Inv_DZ block bounds (SPEC §2) and the default width profile
+# Inv_DZ block bounds (docs/conventions.md §3.2) and the default width profile
 DBAR_PLUS, DBAR_MINUS = 0.4, -0.18
 
 
 def widths(t: float) -> tuple[float, float]:
-    """d⁺(t) = 0.35 + 0.05 sin 0.5t,  d⁻(t) = −(0.14 + 0.04 sin 0.7t)  (SPEC §2)."""
+    """d⁺(t) = 0.35 + 0.05 sin 0.5t,  d⁻(t) = −(0.14 + 0.04 sin 0.7t)  (docs/conventions.md §3.1)."""
     return 0.35 + 0.05 * math.sin(0.5 * t), -(0.14 + 0.04 * math.sin(0.7 * t))
 
 

@@ -13,19 +13,20 @@ from typing import TYPE_CHECKING
 from rich.markup import escape
 from rich.table import Table
 
+from ..metrics import NAMES as METRIC_NAMES
+from ..metrics import UNITS as METRIC_UNITS  # the unit of each metric, docs/conventions.md §7
+from ..metrics import heading
+
 if TYPE_CHECKING:  # pragma: no cover
     from ..simulate import Result
 
-#: Unit of each metric (SPEC §6); ``raw_*`` are sample sums without dt.
-METRIC_UNITS = {
-    "ise": "rad² s", "iae": "rad s", "itae": "rad s²", "raw_ise": "rad²", "raw_iae": "rad", "raw_itae": "rad s",
-    "rms_e": "rad", "rms_r": "rad/s", "max_e": "rad", "rms_tau": "N m", "max_tau": "N m",
-    "int_tau2": "N² m² s", "tv_u": "N m", "rms_est_error": "N m", "theta_error_final": "mixed",
-}
-
 #: The columns of the comparison table, in order.
 COMPARE_COLUMNS = ("ise", "iae", "itae", "rms_e", "raw_ise", "raw_iae", "raw_itae", "rms_tau", "max_tau",
-                   "int_tau2", "tv_u", "rms_est_error")
+                   "rms_tau_in", "sat_fraction", "int_tau2", "tv_u", "rms_est_error")
+
+#: The comparison for people, in two tables: tracking error, then effort.
+ERROR_COLUMNS = ("ise", "iae", "itae", "rms_e", "raw_ise", "raw_itae")
+EFFORT_COLUMNS = ("rms_tau", "max_tau", "rms_tau_in", "sat_fraction", "int_tau2", "tv_u", "rms_est_error")
 
 
 def _fmt(v) -> str:
@@ -43,16 +44,32 @@ def metrics_table(metrics: dict, title: str) -> Table:
     """A rich table of one run's metrics: total, per joint, unit."""
     table = Table(title=title, title_justify="left")
     table.add_column("metric")
+    table.add_column("quantity")
     table.add_column("total", justify="right")
     table.add_column("per joint", justify="right")
     table.add_column("unit")
     for key, unit in METRIC_UNITS.items():
         if key in metrics:
-            table.add_row(key, escape(_fmt(metrics[key])), escape(_fmt(metrics.get(f"{key}_joint"))), unit)
+            table.add_row(key, escape(METRIC_NAMES[key]), escape(_fmt(metrics[key])),
+                          escape(_fmt(metrics.get(f"{key}_joint"))), unit)
     for key in ("gain_K", "closed_loop_poles"):
         if key in metrics:
             table.add_row(key, escape(_fmt(metrics[key])), "", "")
     return table
+
+
+def torque_note(result: "Result") -> str | None:
+    """What the torque rows mean when the actuator limits the torque: τ is the command,
+    τ_in what reaches the joints, and how often each drive saturates."""
+    m = result.metrics
+    if "sat_fraction" not in m:
+        return None
+    u_max = result.scenario.actuator.saturation.u_max
+    limit = ", ".join(f"{x:g}" for x in u_max) if isinstance(u_max, list) else f"{u_max:g}"
+    sat = " and ".join(f"{100 * f:.1f} % of the time on joint {j + 1}" for j, f in enumerate(m["sat_fraction_joint"]))
+    return (f"τ is the controller's command (RMS {m['rms_tau']:.3g} N m, max {m['max_tau']:.3g} N m); the drives "
+            f"are limited to |u| ≤ {limit} N m, and the torque that reaches the joints, τ_in, has RMS "
+            f"{m['rms_tau_in']:.3g} N m. The command exceeds the limit {sat}.")
 
 
 def compare_rows(metrics: dict[str, dict], scales: dict[str, dict] | None) -> list[dict]:
@@ -87,7 +104,7 @@ def compare_table(rows: list[dict], title: str) -> Table:
 
 
 def gain_note(scenarios: dict, matched: bool = False) -> str | None:
-    """The SPEC §7 caveat: the MLNN's robust terms raise its effective gain on r.
+    """The caveat of docs/conventions.md §8.4: the MLNN's robust terms raise its effective gain on r.
 
     For the MLNN the gain on r is at least K + c_v v̄² + c_w w̄² (the norms of V̂, Ŵ only add
     to it); for the adaptive, composite and SLNN laws it is K.
@@ -110,19 +127,30 @@ def gain_note(scenarios: dict, matched: bool = False) -> str | None:
 
 
 def compare_markdown(rows: list[dict], title: str, note: str | None = None) -> str:
-    """The comparison as a GitHub-flavoured Markdown table (units in the header)."""
-    keys = list(rows[0])
-    head = [f"{k} [{METRIC_UNITS[k]}]" if k in METRIC_UNITS else k for k in keys]
-    lines = [f"# {title}", "", "| " + " | ".join(head) + " |",
-             "|" + "|".join("---" if k in ("controller", "variant") else "---:" for k in keys) + "|"]
-    lines += ["| " + " | ".join(_fmt(r[k]) for k in keys) + " |" for r in rows]
-    lines += ["", "ise, iae, itae: true integrals over [0, T]; raw_*: the thesis's convention, plain sums "
-              "over the samples (no dt); rms_*: over the samples (4.29); effort: rms_tau, max_tau, "
-              "int_tau2 = ∫‖τ‖² dt, tv_u = total variation of the command u."]
+    """The comparison for people: a tracking-error table and an effort table, headers in
+    words with units, 4 significant digits (comparison.csv keeps full precision)."""
+    from .._format import fmt
+
+    def table(keys):
+        keys = [k for k in keys if any(r.get(k) is not None for r in rows)]
+        head = ["controller"] + ["gain scale (×)" if k == "effort_scale" else heading(k) for k in keys]
+        lines = ["| " + " | ".join(head) + " |", "|---|" + "---:|" * len(keys)]
+        for r in rows:
+            name = r["controller"] + (f" ({r['variant']})" if r["variant"] else "")
+            lines.append("| " + " | ".join([name] + [fmt(r.get(k)) for k in keys]) + " |")
+        return lines
+
+    effort = (["effort_scale"] if "effort_scale" in rows[0] else []) + list(EFFORT_COLUMNS)
+    lines = [f"# {title}", "", "## Tracking error", ""] + table(ERROR_COLUMNS)
+    lines += ["", "## Effort", ""] + table(effort)
+    lines += ["", "ISE, IAE, ITAE: true integrals over [0, T]; raw: the thesis's convention, plain sums over the "
+              "samples (no dt); RMS over the samples (4.29). τ is the controller's torque (the command), τ_in the "
+              "torque at the joints (after the actuator chain and the deadzone); TV(u) is the total variation of "
+              "the command u. Definitions: docs/conventions.md §7."]
     if note:
         lines += ["", note]
-    if "effort_scale" in keys:
-        lines.append("effort_scale: the factor applied to each controller's feedback gains so that its RMS "
+    if "effort_scale" in rows[0]:
+        lines.append("Effort scale: the factor applied to each controller's feedback gains so that its RMS "
                      "torque matches the target (neuroadapt.effort.match_effort).")
     return "\n".join(lines) + "\n"
 

@@ -46,8 +46,8 @@ def thesis(out: Annotated[Path, typer.Option(
             summary = reproduce_thesis(tmp, progress=step)
             progress.update(task, completed=PROGRESS_STEPS)
     total = time.perf_counter() - start
-    v = summary["verdicts"]
-    console.print(f"{v['reproduced']} checks reproduced, {v['not_reproduced']} not reproduced")
+    for line in summary["headlines"].values():
+        console.print(line, highlight=False, soft_wrap=True)
     console.print(f"report: {out / 'report.html'} (and report.md)")
     console.print(f"total time: {total:.1f} s")
 
