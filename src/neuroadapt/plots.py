@@ -121,7 +121,7 @@ def _finish(ax: "Axes", ylabel: str, title: str | None = None, legend: bool = Tr
 #: Axis label of the norms of θ̂, Ŵ, V̂.  The entries of θ̂ have different units (kg m²,
 #: N m s, …) and those of Ŵ, V̂ the units of whatever they multiply, so their Frobenius
 #: norms have no single unit; they are plotted as the plain numbers of the SI values.
-NORM_LABEL = "Frobenius norm (mixed units: SI values of the entries)"
+NORM_LABEL = "Frobenius norm [mixed units: SI values of the entries]"
 
 _MARKERS = ("o", "s", "^", "v", "D")
 
