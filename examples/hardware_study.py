@@ -19,7 +19,8 @@ Usage::
 writes ``OUT_DIR/hardware_table.md`` (two tables, markdown: tracking error, then the
 commanded torque τ beside the applied torque τ_in and the fraction of time each drive
 saturates), ``OUT_DIR/hardware.png``
-(‖e(t)‖ per condition) and ``OUT_DIR/hardware_velocity.md`` (the encoder's velocity
+(‖e(t)‖ per condition), ``OUT_DIR/hardware_torque.png`` (joint 1's commanded and applied
+torque under "all") and ``OUT_DIR/hardware_velocity.md`` (the encoder's velocity
 estimate: tachometer, raw backward difference, filtered at 100 Hz and 30 Hz), default
 ``OUT_DIR = docs/figures``; prints both tables.
 """
@@ -90,7 +91,7 @@ def velocity_study() -> str:
 
 
 def table(results, columns) -> str:
-    head = "| controller | condition | " + " | ".join(h for _, h in columns) + " |"
+    head = "| controller | condition | " + " | ".join(h.replace("|", "\\|") for _, h in columns) + " |"
     rows = [head, "|---|---|" + "---:|" * len(columns)]
     for _, _, label in CONTROLLERS:
         for cond, _ in CONDITIONS:
@@ -134,6 +135,40 @@ def figure(results, path: Path) -> None:
     plt.close(fig)
 
 
+def torque_figure(results, path: Path, cond: str = "all", horizon: float = 2.0) -> None:
+    """Joint 1's commanded torque τ beside the applied τ_in, per controller, under ``cond``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from neuroadapt.plots import png_metadata
+
+    u_max = SATURATION["actuator.saturation.u_max"]
+    fig, axes = plt.subplots(len(CONTROLLERS), 1, figsize=(8, 1.9 * len(CONTROLLERS)), sharex=True)
+    for ax, (kind, variant, label) in zip(axes, CONTROLLERS):
+        r = results[label, cond]
+        if isinstance(r, SimulationDiverged):
+            continue
+        k = r.t <= horizon
+        st = style(kind, variant)
+        ax.plot(r.t[k], r.tau[k, 0], lw=0.6, color=st["color"], alpha=0.5, label="τ₁, commanded")
+        ax.plot(r.t[k], r.tau_in[k, 0], lw=1.0, color="k", label="τ_in,1, applied")
+        for y in (u_max, -u_max):
+            ax.axhline(y, color="0.4", ls=":", lw=0.8)
+        ax.set_ylim(-3 * u_max, 3 * u_max)
+        frac = r.metrics["sat_fraction_joint"][0]
+        ax.set_title(f"{label}: command beyond ±{u_max:g} N m {100 * frac:.1f} % of the time (joint 1, 10 s)",
+                     fontsize=9, loc="left")
+        ax.set_ylabel("torque [N m]")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(ncol=2, fontsize=8, loc="upper right")
+    axes[-1].set_xlabel("time t [s]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, metadata=png_metadata(fig))
+    plt.close(fig)
+
+
 def main(argv: list[str]) -> None:
     out = Path(argv[1]) if len(argv) > 1 else Path("docs/figures")
     out.mkdir(parents=True, exist_ok=True)
@@ -141,6 +176,7 @@ def main(argv: list[str]) -> None:
     text = tables(results)
     (out / "hardware_table.md").write_text(text + "\n")
     figure(results, out / "hardware.png")
+    torque_figure(results, out / "hardware_torque.png")
     vel = velocity_study()
     (out / "hardware_velocity.md").write_text(vel + "\n")
     print(text)
