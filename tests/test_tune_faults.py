@@ -26,7 +26,7 @@ from neuroadapt.cli import app  # noqa: E402
 D_PLUS = "actuator.deadzone.d_plus"
 #: A fast tune file: 0.5 s runs, 2 trials, a Monte Carlo set of 2 (held out: 2).
 FAST = copy.deepcopy(PID_1LINK)
-FAST["base"]["set"] = {**FAST["base"]["set"], "simulation.horizon": 0.5}
+FAST["base"]["overrides"] = {**FAST["base"]["overrides"], "simulation.horizon": 0.5}
 FAST["monte_carlo"].update(samples=2, holdout_samples=2)
 FAST["study"].update(trials=2)
 
