@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import plants as _k
+from .._kernels import plants as _k
 
 
 def _vec(x, n: int, name: str) -> np.ndarray:
@@ -117,3 +117,6 @@ class OneLinkMotor(_Plant):
         A = np.array([[0.0, 1.0], [0.0, -self.B / self.J]])
         Bm = np.array([[0.0], [1.0 / self.J]])
         return A, Bm
+
+
+from ._chain import Chain  # noqa: E402  (the serial chain; loaded from files by load())

@@ -1,0 +1,570 @@
+"""Serial-chain dynamics for any number of joints: RNEA, CRBA, forward dynamics, the
+two-velocity (Slotine–Li) regressor and forward kinematics (Featherstone, *Rigid Body
+Dynamics Algorithms*, ch. 3–6, in spatial vectors split into 3-vectors).
+
+The model is one flat float64 array ``pp`` (built by :meth:`neuroadapt.models.Chain.pack`),
+so that it passes through the closed loop's parameter argument unchanged; every kernel
+takes ``pp``, the state, a caller-owned work array ``ws`` (length :func:`work_size`) and
+its output, and allocates nothing (``_nrt=False``).
+
+Layout of ``pp`` (offsets are fixed; ``n`` is a run-time value)::
+
+    pp[0]            n, the number of joints (links)
+    pp[1]            HEADER (= 9), the offset of joint 0's block
+    pp[2]            STRIDE (= 34), the length of one joint block
+    pp[3:6]          gravity vector g in base coordinates (e.g. [0, 0, -9.81])
+    pp[6:9]          tip point in the last link's frame (the stick figure's end point)
+    pp[HEADER + i*STRIDE + k], joint i = 0 … n-1, k:
+      0              parent index (serial chain: i - 1; -1 for the base)
+      1              joint type: 0 revolute, 1 prismatic
+      2:5            joint axis u (unit), in the joint frame
+      5:14           R0, rotation of the joint frame in the parent's frame at q = 0,
+                     row-major (columns: the joint frame's axes in parent coordinates)
+      14:17          p0, origin of the joint frame in the parent's frame
+      17             mass m
+      18:21          centre of mass c, in the joint frame
+      21:30          inertia about the centre of mass, joint-frame axes, 3×3 row-major
+      30             viscous friction f_v
+      31             Coulomb friction f_c
+      32             Coulomb tanh width w: f_c tanh(q̇/w); w = 0 is the unsmoothed f_c sign(q̇)
+      33             armature (rotor inertia reflected to the joint) a
+
+The link frame of joint i is its joint frame moved by the joint: for a revolute joint
+rotated by q about u (R = R0 Rot(u, q), origin p0), for a prismatic joint translated by
+q u (R = R0, origin p0 + R0 u q).  The joint axis passes through the frame origin.
+
+Spatial vectors are Featherstone's, in link coordinates: a motion vector (ω, v) with v
+the velocity of the point at the frame origin, a force (n, f) with n the moment about the
+origin; a link's spatial inertia from m, h = m c and Ī (inertia about the origin,
+Ī = I_c + m(|c|² 1 − c cᵀ)) is I(ω, v) = (Ī ω + h × v, m v − h × ω).
+
+Two-velocity Newton–Euler.  With velocities v (from q̇) and w (from q̇ᵣ), accelerations
+a_i = X a_λ + S q̈ᵣ + ½(v_i × S q̇ᵣ + w_i × S q̇), a_0 = (0, −g), and link forces
+f_i = I_i a_i + ½(v_i ×* I_i w_i + w_i ×* I_i v_i), the joint forces τ_i = Sᵀ Σ_{j≥i} f_j
+are M q̈ᵣ + C(q, q̇) q̇ᵣ + g with C the Christoffel matrix: the one-velocity recursion
+C₁(q̇) q̇ᵣ (a_i with v_i × S q̇ᵣ, f with v ×* I w) is bilinear with C₁(q̇) q̇ the true
+centripetal–Coriolis torque, and the Christoffel form Γ(q̇, q̇ᵣ) is the unique symmetric
+bilinear map with that diagonal: Γ(x, y) = ½(C₁(x) y + C₁(y) x), which is what the
+halves compute.  With q̇ᵣ = q̇ it is the plain RNEA.  The recursion is linear in each
+link's θ_i = [m, h_x, h_y, h_z, Ī_xx, Ī_xy, Ī_xz, Ī_yy, Ī_yz, Ī_zz], which gives the
+regressor column by column.
+
+θ (length 13 n): the 10 n link parameters, then f_v (n), f_c (n), armature (n).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+HEADER = 9
+STRIDE = 34
+REVOLUTE = 0
+PRISMATIC = 1
+
+# work array, per link (WL entries)
+_E = 0  # 9: rotation parent → link coordinates (x_link = E x_parent), row-major
+_R = 9  # 3: link origin in parent coordinates
+_V = 12  # 6: velocity (ω, v) from q̇
+_W = 18  # 6: velocity from q̇ᵣ
+_A = 24  # 6: acceleration
+_F = 30  # 6: force (n, f), accumulated inward
+_IC = 36  # 10: (composite) inertia m, h, Ī (xx, xy, xz, yy, yz, zz)
+_RW = 46  # 9: rotation link → base (columns: link axes in base coordinates)
+_PW = 55  # 3: link origin in base coordinates
+WL = 58
+_REG = 60  # scratch of the regressor: 6 × 10
+
+
+@njit(cache=True, _nrt=False)
+def n_joints(pp):
+    """Number of joints n."""
+    return int(pp[0])
+
+
+@njit(cache=True, _nrt=False)
+def n_theta(pp):
+    """Length of θ: 10 inertial parameters per link, then f_v, f_c and armature per joint."""
+    return 13 * int(pp[0])
+
+
+@njit(cache=True, _nrt=False)
+def work_size(pp):
+    """Length of the work array ``ws`` every kernel of this module needs."""
+    n = int(pp[0])
+    return WL * n + _REG + n * n + 2 * n
+
+
+# ---------------------------------------------------------------- 3-vectors as tuples
+@njit(cache=True, _nrt=False, inline="always")
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _scale(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _get3(x, o):
+    return (x[o], x[o + 1], x[o + 2])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _put3(x, o, a):
+    x[o] = a[0]
+    x[o + 1] = a[1]
+    x[o + 2] = a[2]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _mat(x, o, a):
+    """E a with E the row-major 3×3 at x[o:o+9]."""
+    return (x[o] * a[0] + x[o + 1] * a[1] + x[o + 2] * a[2],
+            x[o + 3] * a[0] + x[o + 4] * a[1] + x[o + 5] * a[2],
+            x[o + 6] * a[0] + x[o + 7] * a[1] + x[o + 8] * a[2])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _matT(x, o, a):
+    """Eᵀ a with E the row-major 3×3 at x[o:o+9]."""
+    return (x[o] * a[0] + x[o + 3] * a[1] + x[o + 6] * a[2],
+            x[o + 1] * a[0] + x[o + 4] * a[1] + x[o + 7] * a[2],
+            x[o + 2] * a[0] + x[o + 5] * a[1] + x[o + 8] * a[2])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _sym(I, a):
+    """Ī a with Ī = (xx, xy, xz, yy, yz, zz)."""
+    return (I[0] * a[0] + I[1] * a[1] + I[2] * a[2],
+            I[1] * a[0] + I[3] * a[1] + I[4] * a[2],
+            I[2] * a[0] + I[4] * a[1] + I[5] * a[2])
+
+
+# ---------------------------------------------------------------- model → link frames
+@njit(cache=True, _nrt=False)
+def _link_inertia(pp, i, ws):
+    """Write link i's m, h = m c, Ī (about the link origin) into ws[i*WL + _IC:…+10]."""
+    b = HEADER + i * STRIDE
+    o = i * WL + _IC
+    m = pp[b + 17]
+    c = _get3(pp, b + 18)
+    cc = _dot(c, c)
+    ws[o] = m
+    ws[o + 1] = m * c[0]
+    ws[o + 2] = m * c[1]
+    ws[o + 3] = m * c[2]
+    ws[o + 4] = pp[b + 21] + m * (cc - c[0] * c[0])
+    ws[o + 5] = 0.5 * (pp[b + 22] + pp[b + 24]) - m * c[0] * c[1]
+    ws[o + 6] = 0.5 * (pp[b + 23] + pp[b + 27]) - m * c[0] * c[2]
+    ws[o + 7] = pp[b + 25] + m * (cc - c[1] * c[1])
+    ws[o + 8] = 0.5 * (pp[b + 26] + pp[b + 28]) - m * c[1] * c[2]
+    ws[o + 9] = pp[b + 29] + m * (cc - c[2] * c[2])
+
+
+@njit(cache=True, _nrt=False)
+def _joint_transform(pp, i, qi, ws):
+    """Write E (parent → link coordinates) and r (link origin in parent coordinates)."""
+    b = HEADER + i * STRIDE
+    o = i * WL
+    u = _get3(pp, b + 2)
+    r0 = b + 5
+    if int(pp[b + 1]) == REVOLUTE:
+        # R = R0 Rot(u, q);  E = Rᵀ = Rot(u, q)ᵀ R0ᵀ = Rot(u, −q) R0ᵀ
+        c = np.cos(qi)
+        s = np.sin(qi)
+        t = 1.0 - c
+        # Rot(u, q)ᵀ, row-major
+        k00 = t * u[0] * u[0] + c
+        k01 = t * u[0] * u[1] + s * u[2]
+        k02 = t * u[0] * u[2] - s * u[1]
+        k10 = t * u[0] * u[1] - s * u[2]
+        k11 = t * u[1] * u[1] + c
+        k12 = t * u[1] * u[2] + s * u[0]
+        k20 = t * u[0] * u[2] + s * u[1]
+        k21 = t * u[1] * u[2] - s * u[0]
+        k22 = t * u[2] * u[2] + c
+        for col in range(3):
+            # column col of R0ᵀ is row col of R0
+            a0 = pp[r0 + 3 * col]
+            a1 = pp[r0 + 3 * col + 1]
+            a2 = pp[r0 + 3 * col + 2]
+            ws[o + _E + col] = k00 * a0 + k01 * a1 + k02 * a2
+            ws[o + _E + 3 + col] = k10 * a0 + k11 * a1 + k12 * a2
+            ws[o + _E + 6 + col] = k20 * a0 + k21 * a1 + k22 * a2
+        _put3(ws, o + _R, _get3(pp, b + 14))
+    else:
+        for r in range(3):
+            for col in range(3):
+                ws[o + _E + 3 * r + col] = pp[r0 + 3 * col + r]
+        _put3(ws, o + _R, _add(_get3(pp, b + 14), _scale(qi, _mat(pp, r0, u))))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _motion_in(ws, o, w, v):
+    """Motion vector (w, v) in parent coordinates → link coordinates (E, r at ws[o])."""
+    r = _get3(ws, o + _R)
+    return _mat(ws, o + _E, w), _mat(ws, o + _E, _add(v, _cross(w, r)))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _force_out(ws, o, n, f):
+    """Force (n, f) in link coordinates → parent coordinates (E, r at ws[o])."""
+    fp = _matT(ws, o + _E, f)
+    return _add(_matT(ws, o + _E, n), _cross(_get3(ws, o + _R), fp)), fp
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _link_force(I, m, h, al, aa, om, vl, omr, wl):
+    """f = I a + ½(v ×* I w + w ×* I v) for one link, I from (m, h, Ī); returns (n, f)."""
+    # I w and I v
+    Nw = _add(_sym(I, omr), _cross(h, wl))
+    Fw = _sub(_scale(m, wl), _cross(h, omr))
+    Nv = _add(_sym(I, om), _cross(h, vl))
+    Fv = _sub(_scale(m, vl), _cross(h, om))
+    n = _add(_sym(I, aa), _cross(h, al))
+    f = _sub(_scale(m, al), _cross(h, aa))
+    # v ×* (N, F) = (ω × N + v × F, ω × F)
+    n2 = _add(_add(_cross(om, Nw), _cross(vl, Fw)), _add(_cross(omr, Nv), _cross(wl, Fv)))
+    f2 = _add(_cross(om, Fw), _cross(omr, Fv))
+    return _add(n, _scale(0.5, n2)), _add(f, _scale(0.5, f2))
+
+
+@njit(cache=True, _nrt=False)
+def _friction_one(pp, i, qdi):
+    b = HEADER + i * STRIDE
+    fc = pp[b + 31]
+    w = pp[b + 32]
+    if fc == 0.0:
+        dry = 0.0
+    elif w > 0.0:
+        dry = fc * np.tanh(qdi / w)
+    else:
+        dry = fc * np.sign(qdi)
+    return pp[b + 30] * qdi + dry
+
+
+@njit(cache=True, _nrt=False)
+def _forward_pass(pp, q, qd, qdr, qdd, gscale, ws):
+    """Outward pass: link transforms, velocities v (q̇), w (q̇ᵣ), accelerations a."""
+    n = int(pp[0])
+    g = _get3(pp, 3)
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        _joint_transform(pp, i, q[i], ws)
+        par = int(pp[b])
+        if par < 0:
+            z = (0.0, 0.0, 0.0)
+            om, vl = _motion_in(ws, o, z, z)
+            omr, wl = om, vl
+            aa, al = _motion_in(ws, o, z, _scale(-gscale, g))
+        else:
+            op = par * WL
+            om, vl = _motion_in(ws, o, _get3(ws, op + _V), _get3(ws, op + _V + 3))
+            omr, wl = _motion_in(ws, o, _get3(ws, op + _W), _get3(ws, op + _W + 3))
+            aa, al = _motion_in(ws, o, _get3(ws, op + _A), _get3(ws, op + _A + 3))
+        u = _get3(pp, b + 2)
+        if int(pp[b + 1]) == REVOLUTE:
+            # S = (u, 0): v × S s = (ω × u s, v × u s)
+            om = _add(om, _scale(qd[i], u))
+            omr = _add(omr, _scale(qdr[i], u))
+            aa = _add(aa, _add(_scale(qdd[i], u),
+                               _scale(0.5, _add(_cross(om, _scale(qdr[i], u)), _cross(omr, _scale(qd[i], u))))))
+            al = _add(al, _scale(0.5, _add(_cross(vl, _scale(qdr[i], u)), _cross(wl, _scale(qd[i], u)))))
+        else:
+            # S = (0, u): v × S s = (0, ω × u s)
+            vl = _add(vl, _scale(qd[i], u))
+            wl = _add(wl, _scale(qdr[i], u))
+            al = _add(al, _add(_scale(qdd[i], u),
+                               _scale(0.5, _add(_cross(om, _scale(qdr[i], u)), _cross(omr, _scale(qd[i], u))))))
+        _put3(ws, o + _V, om)
+        _put3(ws, o + _V + 3, vl)
+        _put3(ws, o + _W, omr)
+        _put3(ws, o + _W + 3, wl)
+        _put3(ws, o + _A, aa)
+        _put3(ws, o + _A + 3, al)
+
+
+@njit(cache=True, _nrt=False)
+def _newton_euler(pp, q, qd, qdr, qdd, gscale, fric, ws, out):
+    """out = M q̈ + C(q, q̇) q̇ᵣ + gscale·g(q) [+ F(q̇) + armature·q̈ if fric]."""
+    n = int(pp[0])
+    _forward_pass(pp, q, qd, qdr, qdd, gscale, ws)
+    for i in range(n):
+        o = i * WL
+        _link_inertia(pp, i, ws)
+        oi = o + _IC
+        I = (ws[oi + 4], ws[oi + 5], ws[oi + 6], ws[oi + 7], ws[oi + 8], ws[oi + 9])
+        nn, ff = _link_force(I, ws[oi], _get3(ws, oi + 1), _get3(ws, o + _A + 3), _get3(ws, o + _A),
+                             _get3(ws, o + _V), _get3(ws, o + _V + 3), _get3(ws, o + _W), _get3(ws, o + _W + 3))
+        _put3(ws, o + _F, nn)
+        _put3(ws, o + _F + 3, ff)
+    for i in range(n - 1, -1, -1):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        nn = _get3(ws, o + _F)
+        ff = _get3(ws, o + _F + 3)
+        u = _get3(pp, b + 2)
+        t = _dot(u, nn) if int(pp[b + 1]) == REVOLUTE else _dot(u, ff)
+        if fric:
+            t += _friction_one(pp, i, qd[i]) + pp[b + 33] * qdd[i]
+        out[i] = t
+        par = int(pp[b])
+        if par >= 0:
+            np_, fp = _force_out(ws, o, nn, ff)
+            op = par * WL + _F
+            _put3(ws, op, _add(_get3(ws, op), np_))
+            _put3(ws, op + 3, _add(_get3(ws, op + 3), fp))
+
+
+@njit(cache=True, _nrt=False)
+def rnea(pp, q, qd, qdd, ws, out):
+    """Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) + F(q̇) (+ armature·q̈), by RNEA."""
+    _newton_euler(pp, q, qd, qd, qdd, 1.0, True, ws, out)
+
+
+@njit(cache=True, _nrt=False)
+def _zero_tail(pp, ws):
+    """Zero the last n entries of ws (the q̈ = 0 of the bias); callers slice them."""
+    n = int(pp[0])
+    for i in range(WL * n + _REG + n * n + n, WL * n + _REG + n * n + 2 * n):
+        ws[i] = 0.0
+
+
+@njit(cache=True, _nrt=False)
+def bias(pp, q, qd, ws, out):
+    """Bias b(q, q̇) = C(q, q̇) q̇ + g(q) + F(q̇): the RNEA at q̈ = 0."""
+    _zero_tail(pp, ws)
+    n = int(pp[0])
+    _newton_euler(pp, q, qd, qd, ws[WL * n + _REG + n * n + n:], 1.0, True, ws, out)
+
+
+@njit(cache=True, _nrt=False)
+def _bias_parts(pp, q, qd, gscale, fric, ws, out):
+    """C q̇ scaled parts of the bias (gravity and friction switched), for the Python layer."""
+    _zero_tail(pp, ws)
+    n = int(pp[0])
+    _newton_euler(pp, q, qd, qd, ws[WL * n + _REG + n * n + n:], gscale, fric, ws, out)
+
+
+@njit(cache=True, _nrt=False)
+def _crba(pp, q, ws, M, ld):
+    """Mass matrix by the composite-rigid-body algorithm into the flat M[i*ld + j]."""
+    n = int(pp[0])
+    for i in range(n):
+        _joint_transform(pp, i, q[i], ws)
+        _link_inertia(pp, i, ws)
+    for i in range(n - 1, -1, -1):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        oi = o + _IC
+        m = ws[oi]
+        h = _get3(ws, oi + 1)
+        I = (ws[oi + 4], ws[oi + 5], ws[oi + 6], ws[oi + 7], ws[oi + 8], ws[oi + 9])
+        u = _get3(pp, b + 2)
+        # F = I_c S
+        if int(pp[b + 1]) == REVOLUTE:
+            nn = _sym(I, u)
+            ff = _scale(-1.0, _cross(h, u))
+            M[i * ld + i] = _dot(u, nn) + pp[b + 33]
+        else:
+            nn = _cross(h, u)
+            ff = _scale(m, u)
+            M[i * ld + i] = _dot(u, ff) + pp[b + 33]
+        j = i
+        while int(pp[HEADER + j * STRIDE]) >= 0:
+            nn, ff = _force_out(ws, j * WL, nn, ff)
+            j = int(pp[HEADER + j * STRIDE])
+            bj = HEADER + j * STRIDE
+            uj = _get3(pp, bj + 2)
+            mij = _dot(uj, nn) if int(pp[bj + 1]) == REVOLUTE else _dot(uj, ff)
+            M[i * ld + j] = mij
+            M[j * ld + i] = mij
+        par = int(pp[b])
+        if par >= 0:
+            # composite inertia in parent coordinates: h' = Eᵀh + m r,
+            # Ī' = Eᵀ Ī E − [r×][h'' ×] − [h''×][r×] − m [r×]², h'' = Eᵀ h
+            r = _get3(ws, o + _R)
+            hp = _matT(ws, o + _E, h)
+            # Eᵀ Ī E column by column
+            c0 = _matT(ws, o + _E, _sym(I, (ws[o + _E], ws[o + _E + 3], ws[o + _E + 6])))
+            c1 = _matT(ws, o + _E, _sym(I, (ws[o + _E + 1], ws[o + _E + 4], ws[o + _E + 7])))
+            c2 = _matT(ws, o + _E, _sym(I, (ws[o + _E + 2], ws[o + _E + 5], ws[o + _E + 8])))
+            rh = _dot(r, hp)
+            rr = _dot(r, r)
+            # −[a×][b×] − [b×][a×] = 2(a·b)1 − a bᵀ − b aᵀ ;  −m[r×]² = m(|r|²1 − r rᵀ)
+            op = par * WL + _IC
+            ws[op] += m
+            ws[op + 1] += hp[0] + m * r[0]
+            ws[op + 2] += hp[1] + m * r[1]
+            ws[op + 3] += hp[2] + m * r[2]
+            ws[op + 4] += c0[0] + 2.0 * rh - 2.0 * r[0] * hp[0] + m * (rr - r[0] * r[0])
+            ws[op + 5] += c1[0] - r[0] * hp[1] - hp[0] * r[1] - m * r[0] * r[1]
+            ws[op + 6] += c2[0] - r[0] * hp[2] - hp[0] * r[2] - m * r[0] * r[2]
+            ws[op + 7] += c1[1] + 2.0 * rh - 2.0 * r[1] * hp[1] + m * (rr - r[1] * r[1])
+            ws[op + 8] += c2[1] - r[1] * hp[2] - hp[1] * r[2] - m * r[1] * r[2]
+            ws[op + 9] += c2[2] + 2.0 * rh - 2.0 * r[2] * hp[2] + m * (rr - r[2] * r[2])
+
+
+@njit(cache=True, _nrt=False)
+def mass_matrix(pp, q, ws, M):
+    """Joint-space inertia matrix M(q) (n, n), armature included, by CRBA."""
+    n = int(pp[0])
+    off = WL * n + _REG
+    Mf = ws[off:off + n * n]
+    _crba(pp, q, ws, Mf, n)
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = Mf[i * n + j]
+
+
+@njit(cache=True, _nrt=False)
+def forward_dynamics(pp, q, qd, tau, ws, qdd):
+    """q̈ = M(q)⁻¹ (τ − b(q, q̇)): CRBA, the bias by RNEA, an in-place Cholesky solve."""
+    n = int(pp[0])
+    off = WL * n + _REG
+    L = ws[off:off + n * n]
+    _zero_tail(pp, ws)
+    n = int(pp[0])
+    _newton_euler(pp, q, qd, qd, ws[WL * n + _REG + n * n + n:], 1.0, True, ws, qdd)
+    for i in range(n):
+        qdd[i] = tau[i] - qdd[i]
+    _crba(pp, q, ws, L, n)
+    # Cholesky M = L Lᵀ in the lower triangle
+    for j in range(n):
+        d = L[j * n + j]
+        for k in range(j):
+            d -= L[j * n + k] * L[j * n + k]
+        d = np.sqrt(d)
+        L[j * n + j] = d
+        for i in range(j + 1, n):
+            s = L[i * n + j]
+            for k in range(j):
+                s -= L[i * n + k] * L[j * n + k]
+            L[i * n + j] = s / d
+    for i in range(n):
+        s = qdd[i]
+        for k in range(i):
+            s -= L[i * n + k] * qdd[k]
+        qdd[i] = s / L[i * n + i]
+    for i in range(n - 1, -1, -1):
+        s = qdd[i]
+        for k in range(i + 1, n):
+            s -= L[k * n + i] * qdd[k]
+        qdd[i] = s / L[i * n + i]
+
+
+@njit(cache=True, _nrt=False)
+def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
+    """Slotine–Li regressor Y (n, 13 n): Y θ = M q̈ᵣ + C(q, q̇) q̇ᵣ + g + F_v q̇ + F_c(q̇) + a q̈ᵣ.
+
+    C is the Christoffel matrix (Ṁ − 2C skew); columns 10 i … 10 i + 9 are link i's
+    [m, h, Ī], then f_v, f_c and armature per joint (see the module docstring).
+    """
+    n = int(pp[0])
+    _forward_pass(pp, q, qd, qd_r, qdd_r, 1.0, ws)
+    nt = 13 * n
+    for i in range(n):
+        for k in range(nt):
+            Y[i, k] = 0.0
+    R = WL * n  # 6 × 10 scratch: rows (n, f), columns the unit θ_i
+    for i in range(n):
+        o = i * WL
+        al = _get3(ws, o + _A + 3)
+        aa = _get3(ws, o + _A)
+        om = _get3(ws, o + _V)
+        vl = _get3(ws, o + _V + 3)
+        omr = _get3(ws, o + _W)
+        wl = _get3(ws, o + _W + 3)
+        z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        z3 = (0.0, 0.0, 0.0)
+        for k in range(10):
+            if k == 0:
+                nn, ff = _link_force(z6, 1.0, z3, al, aa, om, vl, omr, wl)
+            elif k < 4:
+                e = (1.0 if k == 1 else 0.0, 1.0 if k == 2 else 0.0, 1.0 if k == 3 else 0.0)
+                nn, ff = _link_force(z6, 0.0, e, al, aa, om, vl, omr, wl)
+            else:
+                e6 = (1.0 if k == 4 else 0.0, 1.0 if k == 5 else 0.0, 1.0 if k == 6 else 0.0,
+                      1.0 if k == 7 else 0.0, 1.0 if k == 8 else 0.0, 1.0 if k == 9 else 0.0)
+                nn, ff = _link_force(e6, 0.0, z3, al, aa, om, vl, omr, wl)
+            _put3(ws, R + 6 * k, nn)
+            _put3(ws, R + 6 * k + 3, ff)
+        j = i
+        while True:
+            bj = HEADER + j * STRIDE
+            uj = _get3(pp, bj + 2)
+            rev = int(pp[bj + 1]) == REVOLUTE
+            for k in range(10):
+                Y[j, 10 * i + k] = _dot(uj, _get3(ws, R + 6 * k)) if rev else _dot(uj, _get3(ws, R + 6 * k + 3))
+            par = int(pp[bj])
+            if par < 0:
+                break
+            for k in range(10):
+                nn, ff = _force_out(ws, j * WL, _get3(ws, R + 6 * k), _get3(ws, R + 6 * k + 3))
+                _put3(ws, R + 6 * k, nn)
+                _put3(ws, R + 6 * k + 3, ff)
+            j = par
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        Y[i, 10 * n + i] = qd[i]
+        w = pp[b + 32]
+        Y[i, 11 * n + i] = np.tanh(qd[i] / w) if w > 0.0 else np.sign(qd[i])
+        Y[i, 12 * n + i] = qdd_r[i]
+
+
+@njit(cache=True, _nrt=False)
+def link_frames(pp, q, ws):
+    """World pose of every link frame into ws: rotation at i*WL + 46 (row-major, link →
+    base), origin at i*WL + 55."""
+    n = int(pp[0])
+    for i in range(n):
+        _joint_transform(pp, i, q[i], ws)
+        o = i * WL
+        par = int(pp[HEADER + i * STRIDE])
+        # R_link = R_parent Eᵀ ; p = p_parent + R_parent r
+        for r in range(3):
+            for c in range(3):
+                s = 0.0
+                for k in range(3):
+                    pr = (1.0 if r == k else 0.0) if par < 0 else ws[par * WL + _RW + 3 * r + k]
+                    s += pr * ws[o + _E + 3 * c + k]
+                ws[o + _RW + 3 * r + c] = s
+        rr = _get3(ws, o + _R)
+        if par < 0:
+            _put3(ws, o + _PW, rr)
+        else:
+            op = par * WL
+            _put3(ws, o + _PW, _add(_get3(ws, op + _PW), _mat(ws, op + _RW, rr)))
+
+
+@njit(cache=True, _nrt=False)
+def forward_kinematics(pp, q, ws, out):
+    """Joint-frame origins in base coordinates, out (n + 1, 3): rows 0 … n−1 the joints,
+    row n the tip point (``pp[6:9]`` in the last link's frame)."""
+    n = int(pp[0])
+    link_frames(pp, q, ws)
+    for i in range(n):
+        for k in range(3):
+            out[i, k] = ws[i * WL + _PW + k]
+    o = (n - 1) * WL
+    tip = _add(_get3(ws, o + _PW), _mat(ws, o + _RW, _get3(pp, 6)))
+    for k in range(3):
+        out[n, k] = tip[k]
