@@ -1,4 +1,5 @@
-"""Plants: the planar two-link arm (2.9)–(2.12) and the one-link motor (2.7).
+"""Plants: the planar two-link arm (2.9)–(2.12), the one-link motor (2.7), and serial
+chains of any length read from URDF/MJCF files (:func:`load`, :class:`Chain`).
 
 Both are frozen dataclasses whose methods take and return numpy arrays; the same
 arithmetic runs inside the compiled closed loop (:mod:`neuroadapt._kernels.plants`).
@@ -119,4 +120,7 @@ class OneLinkMotor(_Plant):
         return A, Bm
 
 
-from ._chain import Chain  # noqa: E402  (the serial chain; loaded from files by load())
+from ._chain import Chain  # noqa: E402  (serial chains, read from URDF/MJCF by load())
+from ._loader import available, load  # noqa: E402
+
+__all__ = ["TwoLinkArm", "OneLinkMotor", "Chain", "load", "available"]
