@@ -19,6 +19,7 @@ Not read: contacts, tendons, equality constraints, actuator dynamics, joint spri
 
 from __future__ import annotations
 
+import re
 from importlib import resources
 from pathlib import Path
 
@@ -92,8 +93,11 @@ def load(path_or_name) -> Chain:
                                 "it must be positive")
     try:
         m = spec.compile()
-    except Exception as err:
-        msg = " ".join(str(err).replace("Element name", "element").split())
+    except Exception as err:  # e.g. "Error: inertia must satisfy A + B >= C; …\nElement name 'l2', id 3"
+        text = str(err)
+        found = re.search(r"Error: ([^;\n]*).*?Element name '([^']*)'", text, re.S)
+        msg = (f"link '{found.group(2)}': {found.group(1).strip()} (MuJoCo's check of the inertial)"
+               if found else " ".join(text.split()))
         raise ScenarioError(f"{where}: {msg}") from None
     return _chain_from(m, path, where)
 
