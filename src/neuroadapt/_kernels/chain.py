@@ -11,7 +11,7 @@ Layout of ``pp`` (offsets are fixed; ``n`` is a run-time value)::
 
     pp[0]            n, the number of joints (links)
     pp[1]            HEADER (= 9), the offset of joint 0's block
-    pp[2]            STRIDE (= 34), the length of one joint block
+    pp[2]            STRIDE (= 43), the length of one joint block
     pp[3:6]          gravity vector g in base coordinates (e.g. [0, 0, -9.81])
     pp[6:9]          tip point in the last link's frame (the stick figure's end point)
     pp[HEADER + i*STRIDE + k], joint i = 0 … n-1, k:
@@ -28,6 +28,9 @@ Layout of ``pp`` (offsets are fixed; ``n`` is a run-time value)::
       31             Coulomb friction f_c
       32             Coulomb tanh width w: f_c tanh(q̇/w); w = 0 is the unsmoothed f_c sign(q̇)
       33             armature (rotor inertia reflected to the joint) a
+      34:37          h = m c                      } derived from 17:30 by Chain.pack(), kept
+      37:43          Ī about the joint-frame origin } in pp so no kernel recomputes them:
+                     (xx, xy, xz, yy, yz, zz)       Ī = I_c + m(|c|² 1 − c cᵀ)
 
 The link frame of joint i is its joint frame moved by the joint: for a revolute joint
 rotated by q about u (R = R0 Rot(u, q), origin p0), for a prismatic joint translated by
@@ -58,7 +61,7 @@ import numpy as np
 from numba import njit
 
 HEADER = 9
-STRIDE = 34
+STRIDE = 43
 REVOLUTE = 0
 PRISMATIC = 1
 
@@ -73,7 +76,6 @@ _IC = 36  # 10: (composite) inertia m, h, Ī (xx, xy, xz, yy, yz, zz)
 _RW = 46  # 9: rotation link → base (columns: link axes in base coordinates)
 _PW = 55  # 3: link origin in base coordinates
 WL = 58
-_REG = 60  # scratch of the regressor: 6 × 10
 
 
 @njit(cache=True, _nrt=False)
@@ -92,7 +94,7 @@ def n_theta(pp):
 def work_size(pp):
     """Length of the work array ``ws`` every kernel of this module needs."""
     n = int(pp[0])
-    return WL * n + _REG + n * n + 2 * n
+    return (WL + 60) * n + n * n + 2 * n
 
 
 # ---------------------------------------------------------------- 3-vectors as tuples
@@ -114,6 +116,17 @@ def _sub(a, b):
 @njit(cache=True, _nrt=False, inline="always")
 def _scale(s, a):
     return (s * a[0], s * a[1], s * a[2])
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _store(x, o, nf):
+    """Write a force (n, f) of two 3-tuples to x[o:o+6]."""
+    x[o] = nf[0][0]
+    x[o + 1] = nf[0][1]
+    x[o + 2] = nf[0][2]
+    x[o + 3] = nf[1][0]
+    x[o + 4] = nf[1][1]
+    x[o + 5] = nf[1][2]
 
 
 @njit(cache=True, _nrt=False, inline="always")
@@ -160,22 +173,12 @@ def _sym(I, a):
 # ---------------------------------------------------------------- model → link frames
 @njit(cache=True, _nrt=False)
 def _link_inertia(pp, i, ws):
-    """Write link i's m, h = m c, Ī (about the link origin) into ws[i*WL + _IC:…+10]."""
+    """Copy link i's m, h = m c, Ī (about the link origin) into ws[i*WL + _IC:…+10]."""
     b = HEADER + i * STRIDE
     o = i * WL + _IC
-    m = pp[b + 17]
-    c = _get3(pp, b + 18)
-    cc = _dot(c, c)
-    ws[o] = m
-    ws[o + 1] = m * c[0]
-    ws[o + 2] = m * c[1]
-    ws[o + 3] = m * c[2]
-    ws[o + 4] = pp[b + 21] + m * (cc - c[0] * c[0])
-    ws[o + 5] = 0.5 * (pp[b + 22] + pp[b + 24]) - m * c[0] * c[1]
-    ws[o + 6] = 0.5 * (pp[b + 23] + pp[b + 27]) - m * c[0] * c[2]
-    ws[o + 7] = pp[b + 25] + m * (cc - c[1] * c[1])
-    ws[o + 8] = 0.5 * (pp[b + 26] + pp[b + 28]) - m * c[1] * c[2]
-    ws[o + 9] = pp[b + 29] + m * (cc - c[2] * c[2])
+    ws[o] = pp[b + 17]
+    for k in range(9):
+        ws[o + 1 + k] = pp[b + 34 + k]
 
 
 @njit(cache=True, _nrt=False)
@@ -185,7 +188,18 @@ def _joint_transform(pp, i, qi, ws):
     o = i * WL
     u = _get3(pp, b + 2)
     r0 = b + 5
-    if int(pp[b + 1]) == REVOLUTE:
+    if int(pp[b + 1]) == REVOLUTE and u[0] == 0.0 and u[1] == 0.0 and u[2] == 1.0:
+        # the common case, a z axis: E = Rot_z(−q) R0ᵀ, rows of R0ᵀ are the columns of R0
+        c = np.cos(qi)
+        s = np.sin(qi)
+        for col in range(3):
+            a0 = pp[r0 + 3 * col]
+            a1 = pp[r0 + 3 * col + 1]
+            ws[o + _E + col] = c * a0 + s * a1
+            ws[o + _E + 3 + col] = c * a1 - s * a0
+            ws[o + _E + 6 + col] = pp[r0 + 3 * col + 2]
+        _put3(ws, o + _R, _get3(pp, b + 14))
+    elif int(pp[b + 1]) == REVOLUTE:
         # R = R0 Rot(u, q);  E = Rᵀ = Rot(u, q)ᵀ R0ᵀ = Rot(u, −q) R0ᵀ
         c = np.cos(qi)
         s = np.sin(qi)
@@ -260,60 +274,82 @@ def _friction_one(pp, i, qdi):
     return pp[b + 30] * qdi + dry
 
 
+@njit(cache=True, _nrt=False, inline="always")
+def _link_force1(I, m, h, al, aa, om, vl):
+    """f = I a + v ×* I v for one link (the one-velocity case of :func:`_link_force`)."""
+    Nv = _add(_sym(I, om), _cross(h, vl))
+    Fv = _sub(_scale(m, vl), _cross(h, om))
+    n = _add(_add(_sym(I, aa), _cross(h, al)), _add(_cross(om, Nv), _cross(vl, Fv)))
+    f = _add(_sub(_scale(m, al), _cross(h, aa)), _cross(om, Fv))
+    return n, f
+
+
 @njit(cache=True, _nrt=False)
-def _forward_pass(pp, q, qd, qdr, qdd, gscale, ws):
-    """Outward pass: link transforms, velocities v (q̇), w (q̇ᵣ), accelerations a."""
+def _forward_pass(pp, q, qd, qdr, qdd, gscale, two, ws):
+    """Outward pass: link transforms, velocities v (q̇), w (q̇ᵣ, if ``two``), accelerations a."""
     n = int(pp[0])
     g = _get3(pp, 3)
+    z = (0.0, 0.0, 0.0)
     for i in range(n):
         b = HEADER + i * STRIDE
         o = i * WL
         _joint_transform(pp, i, q[i], ws)
         par = int(pp[b])
         if par < 0:
-            z = (0.0, 0.0, 0.0)
-            om, vl = _motion_in(ws, o, z, z)
-            omr, wl = om, vl
+            om, vl = z, z
+            omr, wl = z, z
             aa, al = _motion_in(ws, o, z, _scale(-gscale, g))
         else:
             op = par * WL
             om, vl = _motion_in(ws, o, _get3(ws, op + _V), _get3(ws, op + _V + 3))
-            omr, wl = _motion_in(ws, o, _get3(ws, op + _W), _get3(ws, op + _W + 3))
+            if two:
+                omr, wl = _motion_in(ws, o, _get3(ws, op + _W), _get3(ws, op + _W + 3))
+            else:
+                omr, wl = z, z
             aa, al = _motion_in(ws, o, _get3(ws, op + _A), _get3(ws, op + _A + 3))
         u = _get3(pp, b + 2)
-        if int(pp[b + 1]) == REVOLUTE:
-            # S = (u, 0): v × S s = (ω × u s, v × u s)
-            om = _add(om, _scale(qd[i], u))
-            omr = _add(omr, _scale(qdr[i], u))
-            aa = _add(aa, _add(_scale(qdd[i], u),
-                               _scale(0.5, _add(_cross(om, _scale(qdr[i], u)), _cross(omr, _scale(qd[i], u))))))
-            al = _add(al, _scale(0.5, _add(_cross(vl, _scale(qdr[i], u)), _cross(wl, _scale(qd[i], u)))))
+        rev = int(pp[b + 1]) == REVOLUTE
+        if not two:
+            # a = X a_λ + S q̈ + v × S q̇ (v × S q̇ is (ω × u q̇, v × u q̇) revolute, (0, ω × u q̇) prismatic)
+            su = _scale(qd[i], u)
+            if rev:
+                aa = _add(aa, _add(_scale(qdd[i], u), _cross(om, su)))
+                al = _add(al, _cross(vl, su))
+                om = _add(om, su)
+            else:
+                al = _add(al, _add(_scale(qdd[i], u), _cross(om, su)))
+                vl = _add(vl, su)
         else:
-            # S = (0, u): v × S s = (0, ω × u s)
-            vl = _add(vl, _scale(qd[i], u))
-            wl = _add(wl, _scale(qdr[i], u))
-            al = _add(al, _add(_scale(qdd[i], u),
-                               _scale(0.5, _add(_cross(om, _scale(qdr[i], u)), _cross(omr, _scale(qd[i], u))))))
+            su = _scale(qd[i], u)
+            sr = _scale(qdr[i], u)
+            if rev:
+                aa = _add(aa, _add(_scale(qdd[i], u), _scale(0.5, _add(_cross(om, sr), _cross(omr, su)))))
+                al = _add(al, _scale(0.5, _add(_cross(vl, sr), _cross(wl, su))))
+                om = _add(om, su)
+                omr = _add(omr, sr)
+            else:
+                al = _add(al, _add(_scale(qdd[i], u), _scale(0.5, _add(_cross(om, sr), _cross(omr, su)))))
+                vl = _add(vl, su)
+                wl = _add(wl, sr)
+            _put3(ws, o + _W, omr)
+            _put3(ws, o + _W + 3, wl)
         _put3(ws, o + _V, om)
         _put3(ws, o + _V + 3, vl)
-        _put3(ws, o + _W, omr)
-        _put3(ws, o + _W + 3, wl)
         _put3(ws, o + _A, aa)
         _put3(ws, o + _A + 3, al)
 
 
 @njit(cache=True, _nrt=False)
-def _newton_euler(pp, q, qd, qdr, qdd, gscale, fric, ws, out):
-    """out = M q̈ + C(q, q̇) q̇ᵣ + gscale·g(q) [+ F(q̇) + armature·q̈ if fric]."""
+def _newton_euler(pp, q, qd, qdd, gscale, fric, ws, out):
+    """out = M q̈ + C(q, q̇) q̇ + gscale·g(q) [+ F(q̇) + armature·q̈ if fric] (RNEA)."""
     n = int(pp[0])
-    _forward_pass(pp, q, qd, qdr, qdd, gscale, ws)
+    _forward_pass(pp, q, qd, qd, qdd, gscale, False, ws)
     for i in range(n):
+        b = HEADER + i * STRIDE
         o = i * WL
-        _link_inertia(pp, i, ws)
-        oi = o + _IC
-        I = (ws[oi + 4], ws[oi + 5], ws[oi + 6], ws[oi + 7], ws[oi + 8], ws[oi + 9])
-        nn, ff = _link_force(I, ws[oi], _get3(ws, oi + 1), _get3(ws, o + _A + 3), _get3(ws, o + _A),
-                             _get3(ws, o + _V), _get3(ws, o + _V + 3), _get3(ws, o + _W), _get3(ws, o + _W + 3))
+        I = (pp[b + 37], pp[b + 38], pp[b + 39], pp[b + 40], pp[b + 41], pp[b + 42])
+        nn, ff = _link_force1(I, pp[b + 17], _get3(pp, b + 34), _get3(ws, o + _A + 3), _get3(ws, o + _A),
+                              _get3(ws, o + _V), _get3(ws, o + _V + 3))
         _put3(ws, o + _F, nn)
         _put3(ws, o + _F + 3, ff)
     for i in range(n - 1, -1, -1):
@@ -337,14 +373,14 @@ def _newton_euler(pp, q, qd, qdr, qdd, gscale, fric, ws, out):
 @njit(cache=True, _nrt=False)
 def rnea(pp, q, qd, qdd, ws, out):
     """Inverse dynamics τ = M(q) q̈ + C(q, q̇) q̇ + g(q) + F(q̇) (+ armature·q̈), by RNEA."""
-    _newton_euler(pp, q, qd, qd, qdd, 1.0, True, ws, out)
+    _newton_euler(pp, q, qd, qdd, 1.0, True, ws, out)
 
 
 @njit(cache=True, _nrt=False)
 def _zero_tail(pp, ws):
     """Zero the last n entries of ws (the q̈ = 0 of the bias); callers slice them."""
     n = int(pp[0])
-    for i in range(WL * n + _REG + n * n + n, WL * n + _REG + n * n + 2 * n):
+    for i in range((WL + 60) * n + n * n + n, (WL + 60) * n + n * n + 2 * n):
         ws[i] = 0.0
 
 
@@ -353,7 +389,7 @@ def bias(pp, q, qd, ws, out):
     """Bias b(q, q̇) = C(q, q̇) q̇ + g(q) + F(q̇): the RNEA at q̈ = 0."""
     _zero_tail(pp, ws)
     n = int(pp[0])
-    _newton_euler(pp, q, qd, qd, ws[WL * n + _REG + n * n + n:], 1.0, True, ws, out)
+    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], 1.0, True, ws, out)
 
 
 @njit(cache=True, _nrt=False)
@@ -361,15 +397,17 @@ def _bias_parts(pp, q, qd, gscale, fric, ws, out):
     """C q̇ scaled parts of the bias (gravity and friction switched), for the Python layer."""
     _zero_tail(pp, ws)
     n = int(pp[0])
-    _newton_euler(pp, q, qd, qd, ws[WL * n + _REG + n * n + n:], gscale, fric, ws, out)
+    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], gscale, fric, ws, out)
 
 
 @njit(cache=True, _nrt=False)
-def _crba(pp, q, ws, M, ld):
-    """Mass matrix by the composite-rigid-body algorithm into the flat M[i*ld + j]."""
+def _crba(pp, q, ws, M, ld, have_transforms):
+    """Mass matrix by the composite-rigid-body algorithm into the flat M[i*ld + j]; the link
+    transforms are taken from ws if ``have_transforms`` (a forward pass just wrote them)."""
     n = int(pp[0])
     for i in range(n):
-        _joint_transform(pp, i, q[i], ws)
+        if not have_transforms:
+            _joint_transform(pp, i, q[i], ws)
         _link_inertia(pp, i, ws)
     for i in range(n - 1, -1, -1):
         b = HEADER + i * STRIDE
@@ -427,9 +465,9 @@ def _crba(pp, q, ws, M, ld):
 def mass_matrix(pp, q, ws, M):
     """Joint-space inertia matrix M(q) (n, n), armature included, by CRBA."""
     n = int(pp[0])
-    off = WL * n + _REG
+    off = (WL + 60) * n
     Mf = ws[off:off + n * n]
-    _crba(pp, q, ws, Mf, n)
+    _crba(pp, q, ws, Mf, n, False)
     for i in range(n):
         for j in range(n):
             M[i, j] = Mf[i * n + j]
@@ -439,14 +477,13 @@ def mass_matrix(pp, q, ws, M):
 def forward_dynamics(pp, q, qd, tau, ws, qdd):
     """q̈ = M(q)⁻¹ (τ − b(q, q̇)): CRBA, the bias by RNEA, an in-place Cholesky solve."""
     n = int(pp[0])
-    off = WL * n + _REG
+    off = (WL + 60) * n
     L = ws[off:off + n * n]
     _zero_tail(pp, ws)
-    n = int(pp[0])
-    _newton_euler(pp, q, qd, qd, ws[WL * n + _REG + n * n + n:], 1.0, True, ws, qdd)
+    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], 1.0, True, ws, qdd)
     for i in range(n):
         qdd[i] = tau[i] - qdd[i]
-    _crba(pp, q, ws, L, n)
+    _crba(pp, q, ws, L, n, True)
     # Cholesky M = L Lᵀ in the lower triangle
     for j in range(n):
         d = L[j * n + j]
@@ -479,12 +516,14 @@ def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
     [m, h, Ī], then f_v, f_c and armature per joint (see the module docstring).
     """
     n = int(pp[0])
-    _forward_pass(pp, q, qd, qd_r, qdd_r, 1.0, ws)
+    _forward_pass(pp, q, qd, qd_r, qdd_r, 1.0, True, ws)
     nt = 13 * n
     for i in range(n):
         for k in range(nt):
             Y[i, k] = 0.0
-    R = WL * n  # 6 × 10 scratch: rows (n, f), columns the unit θ_i
+    R = WL * n  # link i's force for each unit parameter k: (n, f) at R + 60 i + 6 k
+    z3 = (0.0, 0.0, 0.0)
+    z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for i in range(n):
         o = i * WL
         al = _get3(ws, o + _A + 3)
@@ -493,35 +532,33 @@ def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
         vl = _get3(ws, o + _V + 3)
         omr = _get3(ws, o + _W)
         wl = _get3(ws, o + _W + 3)
-        z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-        z3 = (0.0, 0.0, 0.0)
-        for k in range(10):
-            if k == 0:
-                nn, ff = _link_force(z6, 1.0, z3, al, aa, om, vl, omr, wl)
-            elif k < 4:
-                e = (1.0 if k == 1 else 0.0, 1.0 if k == 2 else 0.0, 1.0 if k == 3 else 0.0)
-                nn, ff = _link_force(z6, 0.0, e, al, aa, om, vl, omr, wl)
-            else:
-                e6 = (1.0 if k == 4 else 0.0, 1.0 if k == 5 else 0.0, 1.0 if k == 6 else 0.0,
-                      1.0 if k == 7 else 0.0, 1.0 if k == 8 else 0.0, 1.0 if k == 9 else 0.0)
-                nn, ff = _link_force(e6, 0.0, z3, al, aa, om, vl, omr, wl)
-            _put3(ws, R + 6 * k, nn)
-            _put3(ws, R + 6 * k + 3, ff)
-        j = i
-        while True:
-            bj = HEADER + j * STRIDE
-            uj = _get3(pp, bj + 2)
-            rev = int(pp[bj + 1]) == REVOLUTE
+        c = R + 60 * i
+        # one call per parameter with literal unit arguments (the zeros fold away)
+        _store(ws, c, _link_force(z6, 1.0, z3, al, aa, om, vl, omr, wl))
+        _store(ws, c + 6, _link_force(z6, 0.0, (1.0, 0.0, 0.0), al, aa, om, vl, omr, wl))
+        _store(ws, c + 12, _link_force(z6, 0.0, (0.0, 1.0, 0.0), al, aa, om, vl, omr, wl))
+        _store(ws, c + 18, _link_force(z6, 0.0, (0.0, 0.0, 1.0), al, aa, om, vl, omr, wl))
+        _store(ws, c + 24, _link_force((1.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0, z3, al, aa, om, vl, omr, wl))
+        _store(ws, c + 30, _link_force((0.0, 1.0, 0.0, 0.0, 0.0, 0.0), 0.0, z3, al, aa, om, vl, omr, wl))
+        _store(ws, c + 36, _link_force((0.0, 0.0, 1.0, 0.0, 0.0, 0.0), 0.0, z3, al, aa, om, vl, omr, wl))
+        _store(ws, c + 42, _link_force((0.0, 0.0, 0.0, 1.0, 0.0, 0.0), 0.0, z3, al, aa, om, vl, omr, wl))
+        _store(ws, c + 48, _link_force((0.0, 0.0, 0.0, 0.0, 1.0, 0.0), 0.0, z3, al, aa, om, vl, omr, wl))
+        _store(ws, c + 54, _link_force((0.0, 0.0, 0.0, 0.0, 0.0, 1.0), 0.0, z3, al, aa, om, vl, omr, wl))
+    # τ_j = S_jᵀ Σ_{i≥j} X*_{j←i} f_i = Σ_{i≥j} (X_{i←j} S_j) · f_i: carry the joint axis
+    # S_j outward (a motion vector) instead of every force column inward
+    for j in range(n):
+        bj = HEADER + j * STRIDE
+        u = _get3(pp, bj + 2)
+        if int(pp[bj + 1]) == REVOLUTE:
+            sw, sv = u, z3
+        else:
+            sw, sv = z3, u
+        for i in range(j, n):
+            if i > j:
+                sw, sv = _motion_in(ws, i * WL, sw, sv)
+            c = R + 60 * i
             for k in range(10):
-                Y[j, 10 * i + k] = _dot(uj, _get3(ws, R + 6 * k)) if rev else _dot(uj, _get3(ws, R + 6 * k + 3))
-            par = int(pp[bj])
-            if par < 0:
-                break
-            for k in range(10):
-                nn, ff = _force_out(ws, j * WL, _get3(ws, R + 6 * k), _get3(ws, R + 6 * k + 3))
-                _put3(ws, R + 6 * k, nn)
-                _put3(ws, R + 6 * k + 3, ff)
-            j = par
+                Y[j, 10 * i + k] = _dot(sw, _get3(ws, c + 6 * k)) + _dot(sv, _get3(ws, c + 6 * k + 3))
     for i in range(n):
         b = HEADER + i * STRIDE
         Y[i, 10 * n + i] = qd[i]

@@ -132,6 +132,8 @@ class Chain:
             pp[b + 18:b + 21] = self.com[i]
             pp[b + 21:b + 30] = self.inertia[i].reshape(-1)
             pp[b + 30:b + 34] = self.viscous[i], self.coulomb[i], self.width[i], self.armature[i]
+            th = self._theta_link(i)
+            pp[b + 34:b + 43] = th[1:]
         pp.flags.writeable = False
         return pp
 
@@ -150,13 +152,16 @@ class Chain:
         n = self.n
         th = np.zeros(13 * n)
         for i in range(n):
-            m, c = self.mass[i], self.com[i]
-            Io = self.inertia[i] + m * (c @ c * np.eye(3) - np.outer(c, c))
-            th[10 * i:10 * i + 10] = [m, *(m * c), Io[0, 0], Io[0, 1], Io[0, 2], Io[1, 1], Io[1, 2], Io[2, 2]]
+            th[10 * i:10 * i + 10] = self._theta_link(i)
         th[10 * n:11 * n] = self.viscous
         th[11 * n:12 * n] = self.coulomb
         th[12 * n:] = self.armature
         return th
+
+    def _theta_link(self, i: int) -> np.ndarray:
+        m, c = self.mass[i], self.com[i]
+        Io = self.inertia[i] + m * (c @ c * np.eye(3) - np.outer(c, c))
+        return np.array([m, *(m * c), Io[0, 0], Io[0, 1], Io[0, 2], Io[1, 1], Io[1, 2], Io[2, 2]])
 
     def mass_matrix(self, q) -> np.ndarray:
         """M(q), shape (n, n), armature included (CRBA)."""
