@@ -320,6 +320,9 @@ def run_bench(short: bool = False, reps: int | None = None, cases: tuple[str, ..
     if extras:
         res["spectral_norm"] = _spectral(cfg, log)
         res["batch"] = _batch(cfg, log)
+        from .chain import run_chain_bench
+
+        res["chain"] = run_chain_bench(short=short, reps=cfg["reps"], log=log)
         if not short:
             res["warm_start"] = _warm_start(log)
     res["targets"] = {f"{c} vs {i}": {"target": t, "measured": res["cases"][c]["impls"][i]["ratio_to_neuroadapt"],
@@ -360,6 +363,10 @@ def markdown(res: dict) -> str:
                       f"{b['wall_s']:.3g} s, {b['scenario_seconds_per_s']:.3g} scenario-s per s, per core "
                       f"{b['per_core_vs_single']:.3g}× a single run ({b['single_run_s']:.3g} s); bit-identical: "
                       f"{b['bit_identical_to_single']}."]
+    if "chain" in res:
+        from .chain import markdown as chain_markdown
+
+        lines += ["", chain_markdown(res["chain"])]
     if "warm_start" in res:
         w = res["warm_start"]
         lines += ["", "Warm start (`neuroadapt run thesis-2link --json`, new process): "
