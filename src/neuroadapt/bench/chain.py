@@ -8,8 +8,9 @@ Panda, side by side with Pinocchio's Python bindings and MuJoCo in the same run.
   from Python (what a user of the bindings pays).  Medians of ``reps`` repetitions, both
   in CPU time of the process (``time.process_time``: what the call costs, without the
   time other processes of a shared machine hold the core) and in wall time.
-* Open loop: a sinusoidal joint torque τ_i(t) = A_i sin(ω_i t), held over each step,
-  from rest at a fixed q0, dt = 1 ms, through a compiled fixed-step RK4 of the forward
+* Open loop: a sinusoidal joint torque τ_i(t) = A_i sin(ω_i t) (A = 0.2 × the effort
+  limits, ω_i from 2π to 8π rad/s), tabulated once per step and held over it, from rest at
+  the Panda's ready pose, dt = 1 ms, 1 s, through a compiled fixed-step RK4 of the forward
   dynamics (four evaluations a step), against ``mujoco.rollout`` of the same model file
   (single thread, its RK4 integrator and its default semi-implicit Euler, the torque
   given as ``qfrc_applied``, constraints off, so joint limits do not act on either).
@@ -56,36 +57,41 @@ def _loop_regressor(pp, Q, qd, qdd, ws, Y, reps):
         ck.regressor(pp, Q[r % Q.shape[0]], qd, qd, qdd, ws, Y)
 
 
-@njit(cache=True)
-def rk4_open_loop(pp, q0, amp, omega, dt, nstep, x_out):
-    """Fixed-step RK4 of q̈ = FD(q, q̇, τ), τ_i = amp_i sin(ω_i t_k) held over step k;
-    the final state [q, q̇] into ``x_out``."""
+@njit(cache=True, _nrt=False)
+def rk4_open_loop(pp, q0, control, dt, ws, work, x_out):
+    """Fixed-step RK4 of q̈ = FD(q, q̇, τ), τ = control[k] held over step k (the same table
+    mujoco.rollout is given), from rest at q0; the final state [q, q̇] into ``x_out``.
+
+    ``work`` is (13, n): q, q̇, the stage's q and q̇, then k_q (4 rows) and k_q̇ (4 rows);
+    ``ws`` is the kernels' work array.  Nothing is allocated (``_nrt=False``: with
+    reference counting every array view passed on would cost two runtime calls).
+    """
     n = q0.shape[0]
-    ws = np.zeros(ck.work_size(pp))
-    x = np.zeros(2 * n)
-    x[:n] = q0
-    xs = np.zeros(2 * n)
-    k = np.zeros((4, 2 * n))
-    tau = np.zeros(n)
-    for s in range(nstep):
-        t = s * dt
-        for i in range(n):
-            tau[i] = amp[i] * np.sin(omega[i] * t)
+    q, v, qs, vs = work[0], work[1], work[2], work[3]
+    for i in range(n):
+        q[i] = q0[i]
+        v[i] = 0.0
+    for s in range(control.shape[0]):
+        tau = control[s]
         for st in range(4):
             if st == 0:
-                for i in range(2 * n):
-                    xs[i] = x[i]
+                for i in range(n):
+                    qs[i] = q[i]
+                    vs[i] = v[i]
             else:
                 h = dt if st == 3 else 0.5 * dt
-                for i in range(2 * n):
-                    xs[i] = x[i] + h * k[st - 1, i]
+                for i in range(n):
+                    qs[i] = q[i] + h * work[3 + st, i]
+                    vs[i] = v[i] + h * work[8 + st, i]
             for i in range(n):
-                k[st, i] = xs[n + i]
-            ck.forward_dynamics(pp, xs[:n], xs[n:], tau, ws, k[st, n:])
-        for i in range(2 * n):
-            x[i] += dt / 6.0 * (k[0, i] + 2.0 * k[1, i] + 2.0 * k[2, i] + k[3, i])
-    for i in range(2 * n):
-        x_out[i] = x[i]
+                work[4 + st, i] = vs[i]
+            ck.forward_dynamics(pp, qs, vs, tau, ws, work[9 + st])
+        for i in range(n):
+            q[i] += dt / 6.0 * (work[4, i] + 2.0 * work[5, i] + 2.0 * work[6, i] + work[7, i])
+            v[i] += dt / 6.0 * (work[9, i] + 2.0 * work[10, i] + 2.0 * work[11, i] + work[12, i])
+    for i in range(n):
+        x_out[i] = q[i]
+        x_out[n + i] = v[i]
 
 
 def _median_times(fn, reps: int) -> tuple[float, float]:
@@ -176,15 +182,18 @@ def run_chain_bench(short: bool = False, reps: int = 5, log=None) -> dict:
         res["kernels"][name] = e
 
     log("  chain: open-loop RK4 of the Panda against mujoco.rollout")
-    T = 0.2 if short else 5.0
+    T = 0.2 if short else 1.0
     dt = 1e-3
     nstep = int(round(T / dt))
     q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
-    amp = 0.5 * ch.effort_limits
+    amp = 0.2 * ch.effort_limits
     omega = np.linspace(1.0, 4.0, n) * 2.0 * np.pi
+    tk = np.arange(nstep) * dt
+    control = np.ascontiguousarray(amp[None, :] * np.sin(omega[None, :] * tk[:, None]))
     x = np.zeros(2 * n)
-    rk4_open_loop(pp, q0, amp, omega, dt, 2, x)  # compile / load
-    cpu, wall = _median_times(lambda: rk4_open_loop(pp, q0, amp, omega, dt, nstep, x), reps)
+    work = np.zeros((13, n))
+    rk4_open_loop(pp, q0, control[:2], dt, ws, work, x)  # compile / load
+    cpu, wall = _median_times(lambda: rk4_open_loop(pp, q0, control, dt, ws, work, x), reps)
     ours = x.copy()
 
     m = mujoco.MjModel.from_xml_path(ch.source)
@@ -195,14 +204,12 @@ def run_chain_bench(short: bool = False, reps: int = 5, log=None) -> dict:
     spec = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)
     state0 = np.zeros(mujoco.mj_stateSize(m, spec))
     mujoco.mj_getState(m, d, state0, spec)
-    tk = np.arange(nstep) * dt
-    control = (amp[None, :] * np.sin(omega[None, :] * tk[:, None]))[None]
     cspec = int(mujoco.mjtState.mjSTATE_QFRC_APPLIED)
     mj = {}
     for label, integ in (("rk4", mujoco.mjtIntegrator.mjINT_RK4), ("euler", mujoco.mjtIntegrator.mjINT_EULER)):
         m.opt.integrator = integ
-        st, _ = rollout.rollout(m, d, state0[None], control, control_spec=cspec)  # warm-up
-        c, w = _median_times(lambda: rollout.rollout(m, d, state0[None], control, control_spec=cspec), reps)
+        st, _ = rollout.rollout(m, d, state0[None], control[None], control_spec=cspec)  # warm-up
+        c, w = _median_times(lambda: rollout.rollout(m, d, state0[None], control[None], control_spec=cspec), reps)
         # the full-physics state: [time, qpos, qvel, …]
         final = np.concatenate([st[0, -1, 1:1 + n], st[0, -1, 1 + n:1 + 2 * n]])
         mj[label] = {"steps_per_s_cpu": nstep / c, "steps_per_s_wall": nstep / w, "final": final}
