@@ -167,6 +167,21 @@ def test_two_velocity_regressor_is_christoffel(name, rng):
         assert _rel(a, b) < 1e-12
 
 
+@pytest.mark.parametrize("name", MODELS)
+def test_filter_regressors(name, rng):
+    """G θ = M q̇ and R θ = −Cᵀ q̇ + g + F, with −Cᵀ q̇ = C q̇ − Ṁ q̇ (Ṁ = C + Cᵀ) and Ṁ by
+    central differences along q̇."""
+    ch = _loaded(name, rng).with_friction(coulomb=rng.uniform(0, 2, nm.load(name).n), width=0.05)
+    h = 1e-6
+    for q, qd, _ in zip(*_states(ch, rng, 20)):
+        G, R = ch.filter_regressors(q, qd)
+        assert _rel(G @ ch.theta, ch.mass_matrix(q) @ qd) < 1e-12
+        Mdot = (ch.mass_matrix(q + h * qd) - ch.mass_matrix(q - h * qd)) / (2 * h)
+        Cqd = ch.bias(q, qd) - ch.gravity(q)
+        expect = Cqd - Mdot @ qd + ch.gravity(q) + ch.friction(qd)
+        assert _rel(R @ ch.theta, expect) < 1e-7
+
+
 def test_thesis_arm_equals_closed_form(rng):
     ch = nm.load("thesis-2link")
     arm = nm.TwoLinkArm()
@@ -198,6 +213,11 @@ def test_thesis_arm_equals_closed_form(rng):
             want = mapped.get(col, np.zeros(2))
             np.testing.assert_allclose(Y[:, col], want, rtol=1e-12, atol=1e-12, err_msg=f"column {col}")
         np.testing.assert_allclose(Y @ ch.theta, Yt @ arm.theta, rtol=1e-12, atol=1e-12)
+        Gt, Rt = np.zeros_like(Yt), np.zeros_like(Yt)
+        pk.filter_regressors(pk.TWO_LINK, q, qd, Gt, Rt)  # (its deadzone columns meet θ's dz = 0)
+        G, R = ch.filter_regressors(q, qd)
+        np.testing.assert_allclose(G @ ch.theta, Gt @ arm.theta, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(R @ ch.theta, Rt @ arm.theta, rtol=1e-12, atol=1e-12)
 
 
 # ------------------------------------------------------------------ energy
@@ -370,6 +390,7 @@ def drive(pp, q, qd, ws, out, M, Y, X, reps):
         ck.forward_dynamics(pp, q, qd, out, ws, out)
         ck.regressor(pp, q, qd, qd, qd, ws, Y)
         ck.forward_kinematics(pp, q, ws, X)
+        ck.filter_regressors(pp, q, qd, ws, Y, Y)
 
 @njit(cache=False)
 def allocates(n):  # the positive control: the counters see an allocation

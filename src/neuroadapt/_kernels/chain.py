@@ -53,6 +53,13 @@ link's θ_i = [m, h_x, h_y, h_z, Ī_xx, Ī_xy, Ī_xz, Ī_yy, Ī_yz, Ī_zz], whic
 regressor column by column.
 
 θ (length 13 n): the 10 n link parameters, then f_v (n), f_c (n), armature (n).
+
+Kernels: :func:`rnea`, :func:`bias`, :func:`mass_matrix` (CRBA), :func:`forward_dynamics`
+(CRBA + Cholesky), :func:`regressor` (two-velocity), :func:`filter_regressors` (G θ = M q̇
+and R θ = −Cᵀ q̇ + g + F for filtered laws), :func:`forward_kinematics`, :func:`link_frames`;
+sizes :func:`n_joints`, :func:`n_theta`, :func:`work_size`.  The chain must be serial
+(parent of joint i is i − 1, as :func:`neuroadapt.models.load` guarantees): the regressors
+carry joint axes outward over i + 1 … n − 1.
 """
 
 from __future__ import annotations
@@ -94,7 +101,7 @@ def n_theta(pp):
 def work_size(pp):
     """Length of the work array ``ws`` every kernel of this module needs."""
     n = int(pp[0])
-    return (WL + 60) * n + n * n + 2 * n
+    return (WL + 120) * n + n * n + 2 * n
 
 
 # ---------------------------------------------------------------- 3-vectors as tuples
@@ -380,7 +387,7 @@ def rnea(pp, q, qd, qdd, ws, out):
 def _zero_tail(pp, ws):
     """Zero the last n entries of ws (the q̈ = 0 of the bias); callers slice them."""
     n = int(pp[0])
-    for i in range((WL + 60) * n + n * n + n, (WL + 60) * n + n * n + 2 * n):
+    for i in range((WL + 120) * n + n * n + n, (WL + 120) * n + n * n + 2 * n):
         ws[i] = 0.0
 
 
@@ -389,7 +396,7 @@ def bias(pp, q, qd, ws, out):
     """Bias b(q, q̇) = C(q, q̇) q̇ + g(q) + F(q̇): the RNEA at q̈ = 0."""
     _zero_tail(pp, ws)
     n = int(pp[0])
-    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], 1.0, True, ws, out)
+    _newton_euler(pp, q, qd, ws[(WL + 120) * n + n * n + n:], 1.0, True, ws, out)
 
 
 @njit(cache=True, _nrt=False)
@@ -397,7 +404,7 @@ def _bias_parts(pp, q, qd, gscale, fric, ws, out):
     """C q̇ scaled parts of the bias (gravity and friction switched), for the Python layer."""
     _zero_tail(pp, ws)
     n = int(pp[0])
-    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], gscale, fric, ws, out)
+    _newton_euler(pp, q, qd, ws[(WL + 120) * n + n * n + n:], gscale, fric, ws, out)
 
 
 @njit(cache=True, _nrt=False)
@@ -465,7 +472,7 @@ def _crba(pp, q, ws, M, ld, have_transforms):
 def mass_matrix(pp, q, ws, M):
     """Joint-space inertia matrix M(q) (n, n), armature included, by CRBA."""
     n = int(pp[0])
-    off = (WL + 60) * n
+    off = (WL + 120) * n
     Mf = ws[off:off + n * n]
     _crba(pp, q, ws, Mf, n, False)
     for i in range(n):
@@ -477,10 +484,10 @@ def mass_matrix(pp, q, ws, M):
 def forward_dynamics(pp, q, qd, tau, ws, qdd):
     """q̈ = M(q)⁻¹ (τ − b(q, q̇)): CRBA, the bias by RNEA, an in-place Cholesky solve."""
     n = int(pp[0])
-    off = (WL + 60) * n
+    off = (WL + 120) * n
     L = ws[off:off + n * n]
     _zero_tail(pp, ws)
-    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], 1.0, True, ws, qdd)
+    _newton_euler(pp, q, qd, ws[(WL + 120) * n + n * n + n:], 1.0, True, ws, qdd)
     for i in range(n):
         qdd[i] = tau[i] - qdd[i]
     _crba(pp, q, ws, L, n, True)
@@ -521,7 +528,7 @@ def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
     for i in range(n):
         for k in range(nt):
             Y[i, k] = 0.0
-    R = WL * n  # link i's force for each unit parameter k: (n, f) at R + 60 i + 6 k
+    R = WL * n  # link i's force for each unit parameter k: (n, f) at R + 60 i + 6 k (of 120 n)
     z3 = (0.0, 0.0, 0.0)
     z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for i in range(n):
@@ -565,6 +572,95 @@ def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
         w = pp[b + 32]
         Y[i, 11 * n + i] = np.tanh(qd[i] / w) if w > 0.0 else np.sign(qd[i])
         Y[i, 12 * n + i] = qdd_r[i]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _inertia_times(I, m, h, xa, xl):
+    """I x for the spatial inertia (m, h, Ī) and a motion vector x = (xa, xl)."""
+    return _add(_sym(I, xa), _cross(h, xl)), _sub(_scale(m, xl), _cross(h, xa))
+
+
+@njit(cache=True, _nrt=False)
+def _unit_columns(ws, c, xa, xl):
+    """I_k x for the 10 unit parameters k of a link into ws[c + 6 k: c + 6 k + 6]."""
+    z3 = (0.0, 0.0, 0.0)
+    z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    _store(ws, c, _inertia_times(z6, 1.0, z3, xa, xl))
+    _store(ws, c + 6, _inertia_times(z6, 0.0, (1.0, 0.0, 0.0), xa, xl))
+    _store(ws, c + 12, _inertia_times(z6, 0.0, (0.0, 1.0, 0.0), xa, xl))
+    _store(ws, c + 18, _inertia_times(z6, 0.0, (0.0, 0.0, 1.0), xa, xl))
+    _store(ws, c + 24, _inertia_times((1.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 30, _inertia_times((0.0, 1.0, 0.0, 0.0, 0.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 36, _inertia_times((0.0, 0.0, 1.0, 0.0, 0.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 42, _inertia_times((0.0, 0.0, 0.0, 1.0, 0.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 48, _inertia_times((0.0, 0.0, 0.0, 0.0, 1.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 54, _inertia_times((0.0, 0.0, 0.0, 0.0, 0.0, 1.0), 0.0, z3, xa, xl))
+
+
+@njit(cache=True, _nrt=False)
+def filter_regressors(pp, q, qd, ws, G, R):
+    """The two parts of the regressor that dynamic filtering (the composite law) needs
+    without q̈, both (n, 13 n) over the same θ as :func:`regressor`:
+
+    ``G θ = M(q) q̇`` (generalised momentum, armature included) and
+    ``R θ = −Cᵀ(q, q̇) q̇ + g(q) + F(q̇)``, so that ``d/dt(G θ) + R θ = τ``
+    (M q̈ = d/dt(M q̇) − Ṁ q̇ and Ṁ = C + Cᵀ).
+
+    Recursively: with H_j = Σ_{i≥j} X*_{j←i} I_i v_i the momentum of the links from j out,
+    (M q̇)_j = S_jᵀ H_j and (−Cᵀ q̇)_j = S_jᵀ (v_j ×* H_j) = −(v_j × S_j) · H_j; the gravity
+    part is S_jᵀ Σ_{i≥j} X*_{j←i} I_i a_g,i with a_g the base's (0, −g) carried outward.
+    As in :func:`regressor`, the motion vectors S_j and −(v_j × S_j) are carried outward.
+    """
+    n = int(pp[0])
+    # velocities and transforms (no acceleration needed: gscale 0, q̈ = 0 from the zero tail)
+    _zero_tail(pp, ws)
+    _forward_pass(pp, q, qd, qd, ws[(WL + 120) * n + n * n + n:], 0.0, False, ws)
+    nt = 13 * n
+    for i in range(n):
+        for k in range(nt):
+            G[i, k] = 0.0
+            R[i, k] = 0.0
+    C0 = WL * n  # momentum columns at C0 + 120 i + 6 k, gravity columns at + 60
+    g = _get3(pp, 3)
+    z3 = (0.0, 0.0, 0.0)
+    ga, gl = z3, z3
+    for i in range(n):
+        o = i * WL
+        if i == 0:
+            ga, gl = _motion_in(ws, o, z3, _scale(-1.0, g))
+        else:
+            ga, gl = _motion_in(ws, o, ga, gl)
+        c = C0 + 120 * i
+        _unit_columns(ws, c, _get3(ws, o + _V), _get3(ws, o + _V + 3))
+        _unit_columns(ws, c + 60, ga, gl)
+    for j in range(n):
+        bj = HEADER + j * STRIDE
+        u = _get3(pp, bj + 2)
+        om = _get3(ws, j * WL + _V)
+        vl = _get3(ws, j * WL + _V + 3)
+        if int(pp[bj + 1]) == REVOLUTE:
+            sa, sl = u, z3
+            ma, ml = _scale(-1.0, _cross(om, u)), _scale(-1.0, _cross(vl, u))
+        else:
+            sa, sl = z3, u
+            ma, ml = z3, _scale(-1.0, _cross(om, u))
+        for i in range(j, n):
+            if i > j:
+                sa, sl = _motion_in(ws, i * WL, sa, sl)
+                ma, ml = _motion_in(ws, i * WL, ma, ml)
+            c = C0 + 120 * i
+            for k in range(10):
+                na = _get3(ws, c + 6 * k)
+                nl = _get3(ws, c + 6 * k + 3)
+                G[j, 10 * i + k] = _dot(sa, na) + _dot(sl, nl)
+                R[j, 10 * i + k] = (_dot(ma, na) + _dot(ml, nl)
+                                    + _dot(sa, _get3(ws, c + 60 + 6 * k)) + _dot(sl, _get3(ws, c + 63 + 6 * k)))
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        R[i, 10 * n + i] = qd[i]
+        w = pp[b + 32]
+        R[i, 11 * n + i] = np.tanh(qd[i] / w) if w > 0.0 else np.sign(qd[i])
+        G[i, 12 * n + i] = qd[i]
 
 
 @njit(cache=True, _nrt=False)

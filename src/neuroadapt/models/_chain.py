@@ -211,6 +211,14 @@ class Chain:
                      _vec(qdd_r, self.n, "qdd_r"), self._ws(), Y)
         return Y
 
+    def filter_regressors(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """(G, R), each (n, 13 n): G θ = M(q) q̇ and R θ = −Cᵀ(q, q̇) q̇ + g(q) + F(q̇), so that
+        d/dt(G θ) + R θ = τ; what a filtered (composite) adaptive law needs without q̈."""
+        G = np.zeros((self.n, 13 * self.n))
+        R = np.zeros((self.n, 13 * self.n))
+        _k.filter_regressors(self._pp, _vec(q, self.n, "q"), _vec(qd, self.n, "qd"), self._ws(), G, R)
+        return G, R
+
     # ------------------------------------------------------------------ kinematics
     def forward_kinematics(self, q) -> np.ndarray:
         """Joint-frame origins and the tip in base coordinates, shape (n + 1, 3)."""
