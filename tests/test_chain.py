@@ -119,6 +119,9 @@ def test_against_mujoco(name, rng):
     ch = _loaded(name, rng)
     m, d = _mj(ch)
     M = np.zeros((ch.n, ch.n))
+    pp = ch.pack()
+    ws = np.zeros(ck.work_size(pp))
+    out = np.zeros(ch.n)
     worst = {}
     for q, qd, qdd in zip(*_states(ch, rng, N_STATES)):
         tau = rng.uniform(-20, 20, ch.n)
@@ -129,6 +132,8 @@ def test_against_mujoco(name, rng):
                "bias": _rel(ch.bias(q, qd), d.qfrc_bias),  # C q̇ + g; damping is in qfrc_passive
                "friction": _rel(ch.friction(qd), -d.qfrc_passive),
                "forward dynamics": _rel(ch.forward_dynamics(q, qd, tau), d.qacc)}
+        ck.forward_dynamics_aba(pp, q, qd, tau, ws, out)  # the articulated-body algorithm
+        err["forward dynamics (ABA)"] = _rel(out, d.qacc)
         for k, v in err.items():
             worst[k] = max(worst.get(k, 0.0), v)
     # MuJoCo's forward dynamics goes through its own factorisation: one more rounding step
@@ -390,6 +395,7 @@ def drive(pp, q, qd, ws, out, M, Y, X, reps):
         ck.forward_dynamics(pp, q, qd, out, ws, out)
         ck.regressor(pp, q, qd, qd, qd, ws, Y)
         ck.forward_kinematics(pp, q, ws, X)
+        ck.forward_dynamics_aba(pp, q, qd, out, ws, out)
         ck.filter_regressors(pp, q, qd, ws, Y, Y)
 
 @njit(cache=False)

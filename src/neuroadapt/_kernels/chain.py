@@ -55,7 +55,8 @@ regressor column by column.
 θ (length 13 n): the 10 n link parameters, then f_v (n), f_c (n), armature (n).
 
 Kernels: :func:`rnea`, :func:`bias`, :func:`mass_matrix` (CRBA), :func:`forward_dynamics`
-(CRBA + Cholesky), :func:`regressor` (two-velocity), :func:`filter_regressors` (G θ = M q̇
+(CRBA + Cholesky; :func:`forward_dynamics_aba` is the articulated-body algorithm, measured
+against it and ≈ 3× slower at n = 7, kept as an independent check), :func:`regressor` (two-velocity), :func:`filter_regressors` (G θ = M q̇
 and R θ = −Cᵀ q̇ + g + F for filtered laws), :func:`forward_kinematics`, :func:`link_frames`;
 sizes :func:`n_joints`, :func:`n_theta`, :func:`work_size`.  The chain must be serial
 (parent of joint i is i − 1, as :func:`neuroadapt.models.load` guarantees): the regressors
@@ -101,7 +102,7 @@ def n_theta(pp):
 def work_size(pp):
     """Length of the work array ``ws`` every kernel of this module needs."""
     n = int(pp[0])
-    return (WL + 120) * n + n * n + 2 * n
+    return (WL + 120) * n + n * n + 2 * n + 72
 
 
 # ---------------------------------------------------------------- 3-vectors as tuples
@@ -513,6 +514,134 @@ def forward_dynamics(pp, q, qd, tau, ws, qdd):
         for k in range(i + 1, n):
             s -= L[k * n + i] * qdd[k]
         qdd[i] = s / L[i * n + i]
+
+
+@njit(cache=True, _nrt=False)
+def forward_dynamics_aba(pp, q, qd, tau, ws, qdd):
+    """q̈ by the articulated-body algorithm (Featherstone, Table 7.1); the same result as
+    :func:`forward_dynamics`, kept to measure one against the other (see
+    docs/performance.md).  Articulated inertias as explicit 6 × 6 matrices."""
+    n = int(pp[0])
+    _zero_tail(pp, ws)
+    # velocities v, transforms; the accelerations written here are not used
+    _forward_pass(pp, q, qd, qd, ws[(WL + 120) * n + n * n + n:], 0.0, False, ws)
+    S0 = WL * n  # per link at S0 + 120 i: IA (36), pA (6), U (6), D, u, c (6)
+    X = (WL + 120) * n + n * n + 2 * n  # 6 × 6 motion transform, then 6 × 6 product
+    T = X + 36
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        c = S0 + 120 * i
+        m = pp[b + 17]
+        h = _get3(pp, b + 34)
+        Ib = (pp[b + 37], pp[b + 38], pp[b + 39], pp[b + 40], pp[b + 41], pp[b + 42])
+        # IA = [[Ī, [h×]], [[h×]ᵀ, m 1]]
+        full = (Ib[0], Ib[1], Ib[2], Ib[1], Ib[3], Ib[4], Ib[2], Ib[4], Ib[5])
+        hx = (0.0, -h[2], h[1], h[2], 0.0, -h[0], -h[1], h[0], 0.0)
+        for r in range(3):
+            for k in range(3):
+                ws[c + 6 * r + k] = full[3 * r + k]
+                ws[c + 6 * r + 3 + k] = hx[3 * r + k]
+                ws[c + 6 * (3 + r) + k] = hx[3 * k + r]
+                ws[c + 6 * (3 + r) + 3 + k] = m if r == k else 0.0
+        om = _get3(ws, o + _V)
+        vl = _get3(ws, o + _V + 3)
+        nn, ff = _link_force1(Ib, m, h, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), om, vl)  # v ×* I v
+        _put3(ws, c + 36, nn)
+        _put3(ws, c + 39, ff)
+        u = _get3(pp, b + 2)
+        su = _scale(qd[i], u)
+        # c_i = v_i × S q̇_i (the velocity-product acceleration)
+        if int(pp[b + 1]) == REVOLUTE:
+            _put3(ws, c + 50, _cross(om, su))
+            _put3(ws, c + 53, _cross(vl, su))
+        else:
+            _put3(ws, c + 50, (0.0, 0.0, 0.0))
+            _put3(ws, c + 53, _cross(om, su))
+    for i in range(n - 1, -1, -1):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        c = S0 + 120 * i
+        u = _get3(pp, b + 2)
+        off = 0 if int(pp[b + 1]) == REVOLUTE else 3
+        # U = IA S (column(s) off … off+2 against u), D = Sᵀ U, u_i = τ − F − Sᵀ pA
+        for r in range(6):
+            ws[c + 42 + r] = ws[c + 6 * r + off] * u[0] + ws[c + 6 * r + off + 1] * u[1] + ws[c + 6 * r + off + 2] * u[2]
+        D = ws[c + 42 + off] * u[0] + ws[c + 43 + off] * u[1] + ws[c + 44 + off] * u[2] + pp[b + 33]
+        ui = tau[i] - _friction_one(pp, i, qd[i]) - (ws[c + 36 + off] * u[0] + ws[c + 37 + off] * u[1]
+                                                      + ws[c + 38 + off] * u[2])
+        ws[c + 48] = D
+        ws[c + 49] = ui
+        par = int(pp[b])
+        if par < 0:
+            continue
+        # Ia = IA − U Uᵀ / D (in place), pa = pA + Ia c + U u / D
+        for r in range(6):
+            for k in range(6):
+                ws[c + 6 * r + k] -= ws[c + 42 + r] * ws[c + 42 + k] / D
+        for r in range(6):
+            acc = ws[c + 36 + r] + ws[c + 42 + r] * ui / D
+            for k in range(6):
+                acc += ws[c + 6 * r + k] * ws[c + 50 + k]
+            ws[T + r] = acc
+        # to the parent: pA_p += Xᵀ pa, IA_p += Xᵀ Ia X with X = [[E, 0], [−E [r×], E]]
+        cp = S0 + 120 * par
+        np_, fp = _force_out(ws, o, _get3(ws, T), _get3(ws, T + 3))
+        _put3(ws, cp + 36, _add(_get3(ws, cp + 36), np_))
+        _put3(ws, cp + 39, _add(_get3(ws, cp + 39), fp))
+        rr = _get3(ws, o + _R)
+        for r in range(6):
+            for k in range(6):
+                ws[X + 6 * r + k] = 0.0
+        for r in range(3):
+            for k in range(3):
+                e = ws[o + _E + 3 * r + k]
+                ws[X + 6 * r + k] = e
+                ws[X + 6 * (3 + r) + 3 + k] = e
+        # −E [r×]: row r of E times the columns of [r×]
+        rx = (0.0, -rr[2], rr[1], rr[2], 0.0, -rr[0], -rr[1], rr[0], 0.0)
+        for r in range(3):
+            for k in range(3):
+                acc = 0.0
+                for j in range(3):
+                    acc += ws[o + _E + 3 * r + j] * rx[3 * j + k]
+                ws[X + 6 * (3 + r) + k] = -acc
+        # T = Ia X, then IA_p += Xᵀ T
+        for r in range(6):
+            for k in range(6):
+                acc = 0.0
+                for j in range(6):
+                    acc += ws[c + 6 * r + j] * ws[X + 6 * j + k]
+                ws[T + 6 * r + k] = acc
+        for r in range(6):
+            for k in range(6):
+                acc = 0.0
+                for j in range(6):
+                    acc += ws[X + 6 * j + r] * ws[T + 6 * j + k]
+                ws[cp + 6 * r + k] += acc
+    g = _get3(pp, 3)
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        c = S0 + 120 * i
+        par = int(pp[b])
+        if par < 0:
+            aa, al = _motion_in(ws, o, (0.0, 0.0, 0.0), _scale(-1.0, g))
+        else:
+            aa, al = _motion_in(ws, o, _get3(ws, par * WL + _A), _get3(ws, par * WL + _A + 3))
+        aa = _add(aa, _get3(ws, c + 50))
+        al = _add(al, _get3(ws, c + 53))
+        Ua = _get3(ws, c + 42)
+        Ul = _get3(ws, c + 45)
+        a_i = (ws[c + 49] - _dot(Ua, aa) - _dot(Ul, al)) / ws[c + 48]
+        qdd[i] = a_i
+        u = _get3(pp, b + 2)
+        if int(pp[b + 1]) == REVOLUTE:
+            aa = _add(aa, _scale(a_i, u))
+        else:
+            al = _add(al, _scale(a_i, u))
+        _put3(ws, o + _A, aa)
+        _put3(ws, o + _A + 3, al)
 
 
 @njit(cache=True, _nrt=False)

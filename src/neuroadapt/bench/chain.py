@@ -5,7 +5,9 @@ Panda, side by side with Pinocchio's Python bindings and MuJoCo in the same run.
   regressor, each timed inside a compiled loop of many calls over 64 random states (no
   Python call overhead), and the same kernels called one by one from Python; against
   ``pin.rnea``, ``pin.crba``, ``pin.aba`` and ``pin.computeJointTorqueRegressor`` called
-  from Python (what a user of the bindings pays).  Medians of ``reps`` repetitions, both
+  from Python (what a user of the bindings pays).  The forward dynamics is also timed by
+  the articulated-body algorithm (``forward_dynamics_aba``), the alternative to CRBA +
+  Cholesky.  Medians of ``reps`` repetitions, both
   in CPU time of the process (``time.process_time``: what the call costs, without the
   time other processes of a shared machine hold the core) and in wall time.
 * Open loop: a sinusoidal joint torque τ_i(t) = A_i sin(ω_i t) (A = 0.2 × the effort
@@ -29,7 +31,8 @@ from numba import njit
 from .._kernels import chain as ck
 
 #: Targets of issue 13 (µs per call, compiled loop; steps/s of the open-loop RK4).
-TARGETS_US = {"rnea": 1.0, "mass_matrix": 1.0, "forward_dynamics": 2.0, "regressor": 5.0}
+TARGETS_US = {"rnea": 1.0, "mass_matrix": 1.0, "forward_dynamics": 2.0, "regressor": 5.0,
+              "forward_dynamics_aba": 2.0}
 TARGET_STEPS = 150_000.0
 
 
@@ -49,6 +52,12 @@ def _loop_mass(pp, Q, ws, M, reps):
 def _loop_fd(pp, Q, qd, tau, ws, out, reps):
     for r in range(reps):
         ck.forward_dynamics(pp, Q[r % Q.shape[0]], qd, tau, ws, out)
+
+
+@njit(cache=True)
+def _loop_aba(pp, Q, qd, tau, ws, out, reps):
+    for r in range(reps):
+        ck.forward_dynamics_aba(pp, Q[r % Q.shape[0]], qd, tau, ws, out)
 
 
 @njit(cache=True)
@@ -133,6 +142,7 @@ def run_chain_bench(short: bool = False, reps: int = 5, log=None) -> dict:
         "mass_matrix": lambda r: _loop_mass(pp, Q, ws, M, r),
         "forward_dynamics": lambda r: _loop_fd(pp, Q, qd, qdd, ws, out, r),
         "regressor": lambda r: _loop_regressor(pp, Q, qd, qdd, ws, Y, r),
+        "forward_dynamics_aba": lambda r: _loop_aba(pp, Q, qd, qdd, ws, out, r),
     }
     q = Q[0]
     from_python = {
@@ -140,6 +150,7 @@ def run_chain_bench(short: bool = False, reps: int = 5, log=None) -> dict:
         "mass_matrix": lambda: ck.mass_matrix(pp, q, ws, M),
         "forward_dynamics": lambda: ck.forward_dynamics(pp, q, qd, qdd, ws, out),
         "regressor": lambda: ck.regressor(pp, q, qd, qd, qdd, ws, Y),
+        "forward_dynamics_aba": lambda: ck.forward_dynamics_aba(pp, q, qd, qdd, ws, out),
     }
     pin_calls = {}
     try:
