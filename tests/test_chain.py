@@ -84,6 +84,7 @@ def test_against_pinocchio(name, rng):
     perm = np.concatenate([10 * i + np.array([0, 1, 2, 3, 4, 5, 7, 6, 8, 9]) for i in range(ch.n)])
     th_pin = np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, model.njoints)])
     np.testing.assert_allclose(ch.theta[:10 * ch.n][perm], th_pin, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(ck.theta(pp), ch.theta)
     worst = {}
     for q, qd, qdd in zip(*_states(ch, rng, N_STATES)):
         fric = ch.viscous * qd

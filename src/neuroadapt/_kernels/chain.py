@@ -56,9 +56,10 @@ regressor column by column.
 
 Kernels: :func:`rnea`, :func:`bias`, :func:`mass_matrix` (CRBA), :func:`forward_dynamics`
 (CRBA + Cholesky; :func:`forward_dynamics_aba` is the articulated-body algorithm, measured
-against it and ≈ 3× slower at n = 7, kept as an independent check), :func:`regressor` (two-velocity), :func:`filter_regressors` (G θ = M q̇
-and R θ = −Cᵀ q̇ + g + F for filtered laws), :func:`forward_kinematics`, :func:`link_frames`;
-sizes :func:`n_joints`, :func:`n_theta`, :func:`work_size`.  The chain must be serial
+against it and ≈ 3× slower at n = 7, kept as an independent check), :func:`regressor`
+(two-velocity), :func:`filter_regressors` (G θ = M q̇ and R θ = −Cᵀ q̇ + g + F for filtered
+laws), :func:`forward_kinematics`, :func:`link_frames`;
+sizes :func:`n_joints`, :func:`n_theta`, :func:`work_size`; :func:`theta` (Python) reads θ.  The chain must be serial
 (parent of joint i is i − 1, as :func:`neuroadapt.models.load` guarantees): the regressors
 carry joint axes outward over i + 1 … n − 1.
 """
@@ -103,6 +104,21 @@ def work_size(pp):
     """Length of the work array ``ws`` every kernel of this module needs."""
     n = int(pp[0])
     return (WL + 120) * n + n * n + 2 * n + 72
+
+
+def theta(pp) -> np.ndarray:
+    """θ (13 n) of a packed model, in the order of :func:`regressor`'s columns (plain
+    Python; the same as :attr:`neuroadapt.models.Chain.theta`)."""
+    n = int(pp[0])
+    th = np.zeros(13 * n)
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        th[10 * i] = pp[b + 17]
+        th[10 * i + 1:10 * i + 10] = pp[b + 34:b + 43]
+        th[10 * n + i] = pp[b + 30]
+        th[11 * n + i] = pp[b + 31]
+        th[12 * n + i] = pp[b + 33]
+    return th
 
 
 # ---------------------------------------------------------------- 3-vectors as tuples
@@ -318,7 +334,8 @@ def _forward_pass(pp, q, qd, qdr, qdd, gscale, two, ws):
         u = _get3(pp, b + 2)
         rev = int(pp[b + 1]) == REVOLUTE
         if not two:
-            # a = X a_λ + S q̈ + v × S q̇ (v × S q̇ is (ω × u q̇, v × u q̇) revolute, (0, ω × u q̇) prismatic)
+            # a = X a_λ + S q̈ + v × S q̇, where v × S q̇ is (ω × u q̇, v × u q̇) for a revolute
+            # joint and (0, ω × u q̇) for a prismatic one
             su = _scale(qd[i], u)
             if rev:
                 aa = _add(aa, _add(_scale(qdd[i], u), _cross(om, su)))
@@ -393,19 +410,18 @@ def _zero_tail(pp, ws):
 
 
 @njit(cache=True, _nrt=False)
-def bias(pp, q, qd, ws, out):
-    """Bias b(q, q̇) = C(q, q̇) q̇ + g(q) + F(q̇): the RNEA at q̈ = 0."""
-    _zero_tail(pp, ws)
-    n = int(pp[0])
-    _newton_euler(pp, q, qd, ws[(WL + 120) * n + n * n + n:], 1.0, True, ws, out)
-
-
-@njit(cache=True, _nrt=False)
 def _bias_parts(pp, q, qd, gscale, fric, ws, out):
-    """C q̇ scaled parts of the bias (gravity and friction switched), for the Python layer."""
+    """out = C(q, q̇) q̇ + gscale·g(q) [+ F(q̇) if fric]: the RNEA at q̈ = 0 (the Python
+    layer's rigid-body bias and gravity torque switch the parts)."""
     _zero_tail(pp, ws)
     n = int(pp[0])
     _newton_euler(pp, q, qd, ws[(WL + 120) * n + n * n + n:], gscale, fric, ws, out)
+
+
+@njit(cache=True, _nrt=False)
+def bias(pp, q, qd, ws, out):
+    """Bias b(q, q̇) = C(q, q̇) q̇ + g(q) + F(q̇): the RNEA at q̈ = 0."""
+    _bias_parts(pp, q, qd, 1.0, True, ws, out)
 
 
 @njit(cache=True, _nrt=False)
@@ -566,7 +582,8 @@ def forward_dynamics_aba(pp, q, qd, tau, ws, qdd):
         off = 0 if int(pp[b + 1]) == REVOLUTE else 3
         # U = IA S (column(s) off … off+2 against u), D = Sᵀ U, u_i = τ − F − Sᵀ pA
         for r in range(6):
-            ws[c + 42 + r] = ws[c + 6 * r + off] * u[0] + ws[c + 6 * r + off + 1] * u[1] + ws[c + 6 * r + off + 2] * u[2]
+            ws[c + 42 + r] = (ws[c + 6 * r + off] * u[0] + ws[c + 6 * r + off + 1] * u[1]
+                              + ws[c + 6 * r + off + 2] * u[2])
         D = ws[c + 42 + off] * u[0] + ws[c + 43 + off] * u[1] + ws[c + 44 + off] * u[2] + pp[b + 33]
         ui = tau[i] - _friction_one(pp, i, qd[i]) - (ws[c + 36 + off] * u[0] + ws[c + 37 + off] * u[1]
                                                       + ws[c + 38 + off] * u[2])

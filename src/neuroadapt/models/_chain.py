@@ -51,7 +51,8 @@ class Chain:
         (0: unsmoothed sign), rotor inertia.
     gravity_acceleration : (3,) the gravity vector in base coordinates (m/s²).
     tip : (3,) the end point in the last link's frame (drawing only).
-    effort_limits, position_limits : (n,) and (n, 2), or None when the file has none.
+    effort_limits, position_limits : (n,) and (n, 2), or None when the file has none
+        (inf for a joint without a limit when others have one).
     """
 
     joint_names: tuple
