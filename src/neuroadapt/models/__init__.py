@@ -1,4 +1,5 @@
-"""Plants: the planar two-link arm (2.9)–(2.12) and the one-link motor (2.7).
+"""Plants: the planar two-link arm (2.9)–(2.12), the one-link motor (2.7), and serial
+chains of any length read from URDF/MJCF files (:func:`load`, :class:`Chain`).
 
 Both are frozen dataclasses whose methods take and return numpy arrays; the same
 arithmetic runs inside the compiled closed loop (:mod:`neuroadapt._kernels.plants`).
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._kernels import plants as _k
+from .._kernels import plants as _k
 
 
 def _vec(x, n: int, name: str) -> np.ndarray:
@@ -117,3 +118,9 @@ class OneLinkMotor(_Plant):
         A = np.array([[0.0, 1.0], [0.0, -self.B / self.J]])
         Bm = np.array([[0.0], [1.0 / self.J]])
         return A, Bm
+
+
+from ._chain import Chain  # noqa: E402  (serial chains, read from URDF/MJCF by load())
+from ._loader import available, load  # noqa: E402
+
+__all__ = ["TwoLinkArm", "OneLinkMotor", "Chain", "load", "available"]
