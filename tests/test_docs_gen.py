@@ -23,7 +23,7 @@ def test_checked_in_page_is_current():
 
 def _paths(model: type[BaseModel], prefix: str = ""):
     for name, info in model.model_fields.items():
-        yield prefix + name
+        yield prefix + (info.alias or name)  # the scenario's name (plant.model is the alias of Plant.source)
         ann = info.annotation
         if inspect.isclass(ann) and issubclass(ann, BaseModel):
             yield from _paths(ann, f"{prefix}{name}.")

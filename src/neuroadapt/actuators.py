@@ -146,7 +146,9 @@ ElementName = Literal["saturation", "backlash", "backlash_inverse", "deadband", 
 class Saturation(Config):
     """Torque limit |u| ≤ u_max per joint (used if ``"saturation"`` is in the chain)."""
 
-    u_max: PerJoint = Field(20.0, description="Limit u_max > 0 [N m], a number or one per joint.")
+    u_max: PerJoint | None = Field(
+        None, description="Limit u_max > 0 [N m], a number or one per joint (default: a chain model's "
+                          "effort limits if its file has them, else 20).")
 
 
 class Backlash(Config):
@@ -207,7 +209,24 @@ def per_joint(value: PerJoint, n: int, path: str) -> np.ndarray:
     return a
 
 
-def check_chain(actuator, n: int, dt: float) -> None:
+#: the saturation's limit when neither the scenario nor the model gives one [N m]
+U_MAX = 20.0
+
+
+def element_values(actuator, name: str, n: int, effort_limits=None) -> list[np.ndarray]:
+    """The per-joint parameters of chain element ``name``, each of shape (n,).  An unset
+    saturation limit is the plant's ``effort_limits`` (a chain model's), else :data:`U_MAX`."""
+    cfg = getattr(actuator, name)
+    out = []
+    for f in ELEMENTS[name][2]:
+        v = getattr(cfg, f)
+        if v is None:  # saturation.u_max
+            v = list(effort_limits) if effort_limits is not None else U_MAX
+        out.append(per_joint(v, n, f"actuator.{name}.{f}"))
+    return out
+
+
+def check_chain(actuator, n: int, dt: float, effort_limits=None) -> None:
     """Validate the chain: known, unique elements; per-joint shapes; signs; delays on the grid."""
     chain = list(actuator.chain)
     dup = sorted({c for c in chain if chain.count(c) > 1})
@@ -217,14 +236,14 @@ def check_chain(actuator, n: int, dt: float) -> None:
     for name in chain:
         _, _, fields = ELEMENTS[name]
         cfg = getattr(actuator, name)
-        for f in fields:
+        for f, a in zip(fields, element_values(actuator, name, n, effort_limits)):
             path = f"actuator.{name}.{f}"
-            a = per_joint(getattr(cfg, f), n, path)
             rule = _SIGN.get((name, f))
             ok = {"gt": a > 0, "ge": a >= 0, "lt": a < 0, None: np.ones(n, bool)}[rule]
             if not np.all(ok):
                 need = {"gt": "> 0", "ge": ">= 0", "lt": "< 0"}[rule]
-                raise ValueError(f"{path} = {getattr(cfg, f)} must be {need}")
+                shown = getattr(cfg, f) if getattr(cfg, f) is not None else f"{a.tolist()} (the model's effort limits)"
+                raise ValueError(f"{path} = {shown} must be {need}")
             if name == "delay":
                 m = np.round(a / dt)
                 if np.any(np.abs(m * dt - a) > 1e-9 * np.maximum(a, dt)):
@@ -232,7 +251,7 @@ def check_chain(actuator, n: int, dt: float) -> None:
                                      f"simulation.dt = {dt:g} s")
 
 
-def pack_chain(actuator, n: int, dt: float) -> tuple[list[float], np.ndarray]:
+def pack_chain(actuator, n: int, dt: float, effort_limits=None) -> tuple[list[float], np.ndarray]:
     """The chain block of ``ap`` and the chain's initial state (``hs[0] = 0`` included).
 
     The state at t = 0: backlash outputs at their ``initial`` values, delay buffers 0
@@ -241,9 +260,8 @@ def pack_chain(actuator, n: int, dt: float) -> tuple[list[float], np.ndarray]:
     block: list[float] = [float(len(actuator.chain))]
     init: list[float] = [0.0]
     for name in actuator.chain:
-        code, _, fields = ELEMENTS[name]
-        cfg = getattr(actuator, name)
-        vals = [per_joint(getattr(cfg, f), n, f"actuator.{name}.{f}") for f in fields]
+        code = ELEMENTS[name][0]
+        vals = element_values(actuator, name, n, effort_limits)
         if name == "delay":
             steps = np.round(vals[0] / dt)
             length = int(steps.max()) + 1

@@ -58,27 +58,51 @@ class _Controller(Config):
         raise NotImplementedError
 
 
+class TorqueTerm(Config):
+    """One more sine term of the open-loop torque, per joint."""
+
+    amplitude: list[float] = Field(description="Amplitude per joint [N m].")
+    omega: list[float] = Field(description="Angular frequency per joint [rad/s].")
+    phase: list[float] | None = Field(None, description="Phase per joint [rad] (default 0).")
+
+
 class OpenLoop(_Controller):
-    """Open-loop torque source τ(t) = offset + amplitude · sin(ω t + φ), per joint."""
+    """Open-loop torque source τ_j(t) = offset_j + Σ_k a_jk sin(ω_jk t + φ_jk), per joint.
+
+    The first term is ``amplitude``, ``omega``, ``phase``; ``harmonics`` adds more.  A
+    constant torque is ``amplitude = 0`` (every joint) with the torque in ``offset``.
+    Runs on every plant; the feedback signals (e, r) are recorded but not used.
+    """
 
     kind: Literal["open_loop"] = "open_loop"
     offset: list[float] | None = Field(None, description="Torque offset per joint [N m] (default 0).")
     amplitude: list[float] | None = Field(None, description="Torque amplitude per joint [N m] (default 1).")
     omega: list[float] | None = Field(None, description="Angular frequency per joint [rad/s] (default 1).")
     phase: list[float] | None = Field(None, description="Phase per joint [rad] (default 0).")
+    harmonics: list[TorqueTerm] = Field(
+        [], description="Extra sine terms added to the torque: tables [[controller.harmonics]] with "
+                        "amplitude [N m], omega [rad/s] and phase [rad] (default 0), one entry per joint each.")
 
     def pack(self, n, seed, q0, qd0, plant_kind):
         def v(x, d):
             return np.full(n, d) if x is None else _matrix(x, (n,), "open_loop vector")
-        off, amp, w, ph = v(self.offset, 0.0), v(self.amplitude, 1.0), v(self.omega, 1.0), v(self.phase, 0.0)
-        rp = [1.0]
+        terms = [(v(self.amplitude, 1.0), v(self.omega, 1.0), v(self.phase, 0.0))]
+        terms += [(v(h.amplitude, 0.0), v(h.omega, 0.0), v(h.phase, 0.0)) for h in self.harmonics]
+        off = v(self.offset, 0.0)
+        # the reference layout of neuroadapt._kernels.references: [K, (offset, (a, ω, φ) × K) per joint]
+        rp = [float(len(terms))]
         for j in range(n):
-            rp += [off[j], amp[j], w[j], ph[j]]
+            rp.append(off[j])
+            for a, w, ph in terms:
+                rp += [a[j], w[j], ph[j]]
         return Packed(_k.OPEN_LOOP, np.array([self.alpha] + rp), np.zeros(0), {})
 
 
 class PID(_Controller):
-    """PID on −e per joint: τ = −(K_p e + K_i ∫e dt + K_d ė) (4.2), block Two Link PID."""
+    """PID on −e per joint: τ = −(K_p e + K_i ∫e dt + K_d ė) (4.2), block Two Link PID.
+
+    Runs on every plant; the gains have one entry per joint (defaults: the thesis's for
+    two links, (4.2)'s for one link; a chain's must be given)."""
 
     kind: Literal["pid"] = "pid"
     kp: list[float] = Field([12.0, 6.0], description="Proportional gain per joint (one link: 4).")
@@ -172,7 +196,7 @@ class Composite(_Controller):
     def pack(self, n, seed, q0, qd0, plant_kind):
         from ._kernels import plants
 
-        p = plants.n_params(plant_kind)
+        p = plants.n_params(plant_kind, np.zeros(0))
         th = np.zeros(p) if self.theta_hat0 is None else _matrix(self.theta_hat0, (p,), "theta_hat0")
         G = np.zeros((n, p))
         R = np.zeros((n, p))
@@ -270,10 +294,10 @@ KINDS: dict[str, type[_Controller]] = {
 }
 
 #: Which plants each kind runs on.
-PLANTS = {"pid": ("one_link", "two_link"), "state_feedback": ("one_link",),
+PLANTS = {"pid": ("one_link", "two_link", "chain"), "state_feedback": ("one_link",),
           "adaptive": ("one_link", "two_link"), "composite": ("one_link", "two_link"),
           "slnn": ("one_link", "two_link"), "mlnn": ("one_link", "two_link"),
-          "open_loop": ("one_link", "two_link")}
+          "open_loop": ("one_link", "two_link", "chain")}
 
 #: One-link gains of the thesis (chapter 4), filled in where the user gave none.
 ONE_LINK_DEFAULTS = {

@@ -103,7 +103,7 @@ def _table(model: type[BaseModel], prefix: str, one_link: dict | None = None) ->
     fields = model.model_fields
     for name in sorted(fields, key=lambda f: f != "kind"):  # the discriminator first
         info = fields[name]
-        cells = [f"`{prefix}{name}`", type_name(info.annotation, info.metadata), _default(info)]
+        cells = [f"`{prefix}{info.alias or name}`", type_name(info.annotation, info.metadata), _default(info)]
         if one_link is not None:
             cells.append(f"`{one_link[name]!r}`" if name in one_link else "")
         if name == "kind" and not info.description:
@@ -117,6 +117,9 @@ def _table(model: type[BaseModel], prefix: str, one_link: dict | None = None) ->
 def _section_summary(info: FieldInfo) -> str:
     """A section's description: the first line of its class docstring."""
     ann = info.annotation
+    args = [a for a in typing.get_args(ann) if a is not type(None)]
+    if typing.get_origin(ann) in (typing.Union, types.UnionType) and len(args) == 1:
+        ann = args[0]  # an optional section
     if typing.get_origin(ann) in (typing.Annotated, typing.Union, types.UnionType):
         return "The controller, selected by its `kind`: see `[controller]` below."
     if inspect.isclass(ann) and issubclass(ann, BaseModel):
@@ -129,23 +132,34 @@ def _sections(model: type[BaseModel], prefix: str = ""):
     yield prefix.rstrip("."), model
     for name, info in model.model_fields.items():
         ann = info.annotation
+        args = [a for a in typing.get_args(ann) if a is not type(None)]
+        if typing.get_origin(ann) in (typing.Union, types.UnionType) and len(args) == 1:
+            ann = args[0]  # an optional section (e.g. plant.payload)
         if inspect.isclass(ann) and issubclass(ann, BaseModel):
             yield from _sections(ann, f"{prefix}{name}.")
 
 
 _RULES = [
     "`plant`: for two links the mass matrix must be positive definite for every q₂: p1 p3 > p3² + p2².",
-    "`actuator.deadzone`: sinusoidal widths must keep their sign, d_plus − |d_plus_amplitude| > 0 and "
-    "d_minus + |d_minus_amplitude| < 0; `d_plus_range` = [lo, hi] with 0 < lo ≤ hi, `d_minus_range` "
+    "`plant.kind = \"chain\"` needs `plant.model` (a bundled model, `neuroadapt models`, or a URDF/MJCF "
+    "file); `plant.model`, `plant.payload`, `plant.gravity` and `plant.friction` apply to a chain only; "
+    "`plant.gravity` has 3 entries, `plant.payload.com` 3, `plant.friction.*` one per joint or one number.",
+    "`actuator.deadzone`: sinusoidal widths must keep their sign on every joint, "
+    "d_plus − |d_plus_amplitude| > 0 and d_minus + |d_minus_amplitude| < 0; `d_plus_range` = [lo, hi] with 0 < lo ≤ hi, `d_minus_range` "
     "with lo ≤ hi < 0.",
     "`simulation`: dt ≤ horizon, horizon a whole number of steps dt, at most 50 000 000 steps.",
     "Vectors per joint (`reference.*`, `simulation.q0`, `simulation.qd0`, `actuator.deadzone.joints`, "
     "`controller.kp`/`ki`/`kd`, open-loop vectors) must have one entry per joint (2 for `two_link`, "
-    "1 for `one_link`).",
+    "1 for `one_link`, the model's joint count for `chain`); per-joint parameters (the deadzone widths, "
+    "the inverse bounds, the chain elements' parameters, the sensor noise) are one number for every "
+    "joint or one entry per joint.",
+    "`actuator.saturation.u_max` unset: a chain model's effort limits (the file's actuator force "
+    "ranges) if the file has them, else 20 N m on every joint.",
     "`controller.W_hat0` has shape (L+1, n), `controller.V_hat0` shape (1+5n, L), "
     "`controller.theta_hat0` length 7 (two links) or 2 (one-link adaptive, Φ = [B, J]) or 3 "
     "(one-link composite, θ = [J, B, dz]).",
-    "`controller.kind` must be available for `plant.kind` (`state_feedback` is one-link only).",
+    "`controller.kind` must be available for `plant.kind` (`state_feedback` is one-link only; on a "
+    "`chain` only `pid` and `open_loop` run so far).",
     "`controller.period` (sampled-data control) and `actuator.delay` must be whole numbers of steps "
     "`simulation.dt`; sensor imperfections (`[sensors]`) need a sampled controller; stateful "
     "`actuator.chain` elements and a sampled controller need `simulation.method = \"rk4\"`.",
@@ -199,6 +213,14 @@ def render() -> str:
     lines += ["## Rules checked across fields", "", *[f"- {r}" for r in _RULES], ""]
     lines += ["## Presets", "", "| name | description |", "|---|---|"]
     lines += [f"| `{name}` | {_cell(text)} |" for name, text in sc.presets().items()]
+    lines += ["", "The arm presets (`panda-track`, `ur5e-track`) scale the thesis deadzone to each "
+              "joint's torque range: joint j's widths and inverse bounds are the thesis values "
+              "(d⁺ = 0.35 + 0.05 sin 0.5t, d⁻ = −0.14 − 0.04 sin 0.7t, d̄⁺ = 0.4, d̄⁻ = −0.18 N m) "
+              f"times c_j = τ_max,j / {sc.THESIS_TORQUE_RANGE:g} N m, τ_max,j the model's effort "
+              "limit; the thesis arm's drives are taken to span about 10 N m, so the mean d⁺ is "
+              "3.5 % and d̄⁺ 4 % of each joint's limit. Frequencies and phases are the thesis's. "
+              f"The path is q_d = pose + {sc.ARM_AMPLITUDE:g} sin({sc.ARM_OMEGA:g} t) on every joint "
+              "about a pose inside the joint limits (Franka's ready pose; the UR home pose)."]
     return "\n".join(lines) + "\n"
 
 

@@ -64,8 +64,10 @@ def _finish(ax: "Axes", ylabel: str, title: str | None = None, legend: bool = Tr
     if title:
         ax.set_title(title, fontsize=10)
     ax.grid(True, alpha=0.3)
-    if legend and ax.get_legend_handles_labels()[0]:
-        ax.legend(fontsize=7, loc="best")
+    handles = ax.get_legend_handles_labels()[0]
+    if legend and handles:
+        # many joints: a compact legend in columns
+        ax.legend(fontsize=7 if len(handles) <= 8 else 6, loc="best", ncol=1 + (len(handles) - 1) // 8)
 
 
 def _state_norms(result: "Result") -> dict[str, np.ndarray]:
@@ -94,9 +96,10 @@ def plot_result(result: "Result", fig: "Figure | None" = None) -> "Figure":
 
     Panels: joint angles q and q_d per joint; e per joint and ‖e‖; r per joint and ‖r‖
     (r = ė + α e, (5.2)); controller torque τ, command u after the inverse deadzone and
-    joint torque τ_in after the deadzone (3.1)–(3.2); deadzone widths d⁺(t), d⁻(t); the
-    estimate f̂ against the true f (estimating controllers); norms of the estimated
-    parameters / weights.
+    joint torque τ_in after the deadzone (3.1)–(3.2) (more than two joints: τ and τ_in);
+    deadzone widths d⁺(t), d⁻(t) (one pair per joint where the joints' widths differ);
+    the estimate f̂ against the true f (estimating controllers); norms of the estimated
+    parameters / weights.  Any number of joints.
 
     Parameters
     ----------
@@ -132,18 +135,14 @@ def plot_result(result: "Result", fig: "Figure | None" = None) -> "Figure":
         ax["tracking"].plot(t, result.q_des[sl, j], "--", color=line.get_color(), label=f"q_d{j + 1}")
         ax["error"].plot(t, result.e[sl, j], label=f"e{j + 1}")
         ax["filtered"].plot(t, result.r[sl, j], label=f"r{j + 1}")
-        c = f"C{j}"
+        c = f"C{j % 10}"
         ax["torque"].plot(t, result.tau[sl, j], color=c, label=f"τ{j + 1}")
-        ax["torque"].plot(t, result.u[sl, j], ":", color=c, label=f"u{j + 1}")
+        if n <= 2:
+            ax["torque"].plot(t, result.u[sl, j], ":", color=c, label=f"u{j + 1}")
         ax["torque"].plot(t, result.tau_in[sl, j], "--", color=c, lw=0.8, alpha=0.7, label=f"τ_in{j + 1}")
     ax["error"].plot(t, result.e_norm[sl], "k", lw=1.0, label="‖e‖")
     ax["filtered"].plot(t, result.r_norm[sl], "k", lw=1.0, label="‖r‖")
-    ax["deadzone"].plot(t, result.d_plus[sl, 0], label="d⁺(t)")
-    ax["deadzone"].plot(t, result.d_minus[sl, 0], label="d⁻(t)")
-    dz = result.scenario.actuator.inverse
-    if dz.enabled:
-        ax["deadzone"].axhline(dz.dbar_plus, color="C0", ls=":", label="d̄⁺ (inverse)")
-        ax["deadzone"].axhline(dz.dbar_minus, color="C1", ls=":", label="d̄⁻ (inverse)")
+    _deadzone_panel(ax["deadzone"], result, t, sl)
     _finish(ax["tracking"], "joint angle [rad]", f"Tracking — {label(result)}")
     _finish(ax["error"], "tracking error e [rad]", "Tracking error e = q − q_d")
     _finish(ax["filtered"], "filtered error r [rad/s]", "Filtered error r = ė + α e")
@@ -159,6 +158,34 @@ def plot_result(result: "Result", fig: "Figure | None" = None) -> "Figure":
             ax["norms"].plot(t, v[sl], label=name)
         _finish(ax["norms"], "norm [SI units of the estimate]", "Parameter / weight norms")
     return fig
+
+
+def _deadzone_panel(ax: "Axes", result: "Result", t: np.ndarray, sl: slice) -> None:
+    """d⁺(t), d⁻(t) — once if every joint has the same widths (the thesis), else per
+    joint — and the inverse's bounds d̄⁺, d̄⁻ (per joint where they differ)."""
+    from .actuators import per_joint
+
+    n = result.q.shape[1]
+    same = all(np.array_equal(result.d_plus[:, j], result.d_plus[:, 0])
+               and np.array_equal(result.d_minus[:, j], result.d_minus[:, 0]) for j in range(n))
+    joints = [0] if same else range(n)
+    for j in joints:
+        tag = "" if same else str(j + 1)
+        line, = ax.plot(t, result.d_plus[sl, j], label=f"d⁺{tag}(t)")
+        ax.plot(t, result.d_minus[sl, j], "--" if not same else "-", color=None if same else line.get_color(),
+                label=f"d⁻{tag}(t)")
+    inv = result.scenario.actuator.inverse
+    if inv.enabled:
+        bp = per_joint(inv.dbar_plus, n, "dbar_plus")
+        bm = per_joint(inv.dbar_minus, n, "dbar_minus")
+        if np.all(bp == bp[0]) and np.all(bm == bm[0]):
+            ax.axhline(bp[0], color="C0", ls=":", label="d̄⁺ (inverse)")
+            ax.axhline(bm[0], color="C1", ls=":", label="d̄⁻ (inverse)")
+        else:
+            for j in range(n):
+                ax.axhline(bp[j], color=f"C{j % 10}", ls=":", lw=0.8)
+                ax.axhline(bm[j], color=f"C{j % 10}", ls=":", lw=0.8)
+            ax.plot([], [], "k:", lw=0.8, label="d̄⁺, d̄⁻ (inverse)")
 
 
 def _overlay(results: Mapping[str, "Result"], signal, ylabel: str, title: str,
@@ -198,8 +225,13 @@ def plot_overlay(results: Mapping[str, "Result"]) -> dict[str, "Figure"]:
     first = next(iter(results.values()))
     n = first.q.shape[1]
     figs: dict[str, "Figure"] = {}
-    fig = _figure((8.0, 3.0 * n))
-    axes = fig.subplots(n, 1, squeeze=False)[:, 0]
+    cols = 1 if n <= 2 else 2  # more joints: two columns of joint panels
+    rows = -(-n // cols)
+    fig = _figure((8.0 * cols, 3.0 * rows))
+    grid = fig.subplots(rows, cols, squeeze=False).reshape(-1)
+    for extra in grid[n:]:
+        extra.set_visible(False)
+    axes = grid[:n]
     sl0 = decimate(first.t.size)
     for j, ax in enumerate(axes):
         ax.plot(first.t[sl0], first.q_des[sl0, j], "k--", lw=1.4, label="q_d")

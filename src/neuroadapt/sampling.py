@@ -117,26 +117,38 @@ def _get(data: dict, path: str):
     return node
 
 
+def _field_info(base: Scenario, path: str):
+    """The pydantic field at ``path`` (scenario names, e.g. ``plant.model``), or None.
+
+    The walk follows the base scenario's values (so ``controller.*`` is the base's own
+    controller kind) and, where a section is unset (``plant.payload``), its type."""
+    model: Any = base
+    info = None
+    for k in path.split("."):
+        cls = model if isinstance(model, type) else type(model)
+        fields = getattr(cls, "model_fields", None)
+        if not fields:
+            return None
+        names = {(f.alias or name): name for name, f in fields.items()}
+        if k not in names:
+            return None
+        info = fields[names[k]]
+        value = getattr(model, names[k]) if not isinstance(model, type) else None
+        if value is None:
+            value = next((a for a in (info.annotation, *get_args(info.annotation))
+                          if isinstance(a, type) and hasattr(a, "model_fields")), None)
+        model = value
+    return info
+
+
 def _field_exists(base: Scenario, path: str) -> bool:
     """Whether ``path`` names a field of the base scenario's schema."""
-    model: Any = base
-    for k in path.split("."):
-        fields = type(model).model_fields if hasattr(type(model), "model_fields") else {}
-        if k not in fields:
-            return False
-        model = getattr(model, k)
-        if model is None or not hasattr(type(model), "model_fields"):
-            return k == path.split(".")[-1]
-    return True
+    return _field_info(base, path) is not None
 
 
 def _is_list_field(base: Scenario, path: str) -> bool:
     """Whether the schema types the field at ``path`` as a list (e.g. simulation.q0)."""
-    model: Any = base
-    keys = path.split(".")
-    for k in keys[:-1]:
-        model = getattr(model, k)
-    ann = type(model).model_fields[keys[-1]].annotation
+    ann = _field_info(base, path).annotation
     return any(get_origin(a) is list for a in (ann, *get_args(ann)))
 
 

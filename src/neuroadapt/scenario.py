@@ -8,10 +8,11 @@ field; :func:`preset` and the command line's ``--set`` take them.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import tomllib
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
 import tomli_w
@@ -26,12 +27,54 @@ from ._kernels import plants as _kp
 from .errors import ScenarioError
 
 PosFloat = Annotated[float, Field(gt=0)]
+PerJoint = _act.PerJoint
+
+
+class Payload(Config):
+    """A point mass added to the last link of a chain (:meth:`neuroadapt.models.Chain.with_payload`)."""
+
+    mass: float = Field(0.0, ge=0, description="Payload mass [kg].")
+    com: list[float] = Field([0.0, 0.0, 0.0], description="Its position in the last link's frame [m].")
+
+    @model_validator(mode="after")
+    def _three(self):
+        if len(self.com) != 3:
+            raise ValueError(f"plant.payload.com = {self.com} must have 3 entries (x, y, z in the last link's frame)")
+        return self
+
+
+class Friction(Config):
+    """Per-joint friction of a chain, replacing the model file's (a number for every joint
+    or one per joint): F_i = f_v,i q̇_i + f_c,i tanh(q̇_i / w_i) (sign(q̇_i) for w_i = 0)."""
+
+    viscous: PerJoint | None = Field(None, description="Viscous friction f_v per joint [N m s/rad] (default: the file's).")
+    coulomb: PerJoint | None = Field(None, description="Coulomb friction f_c per joint [N m] (default: the file's).")
+    width: PerJoint | None = Field(None, description="Coulomb tanh width w per joint [rad/s]; 0: sign (default: the file's).")
+
+
+@functools.lru_cache(maxsize=16)
+def _load_model(name: str, stamp: tuple):
+    from . import models
+
+    return models.load(name)
+
+
+def _model_stamp(name: str) -> tuple:
+    """Modification time and size of a model file (a bundled name: ()), so that an edited
+    file is read again."""
+    path = Path(name).expanduser()
+    if path.suffix in (".xml", ".urdf") and path.is_file():
+        st = path.stat()
+        return (st.st_mtime_ns, st.st_size)
+    return ()
 
 
 class Plant(Config):
-    """The manipulator.  Two links: (2.9) with the PLANT block's values; one link: (2.7)."""
+    """The manipulator.  Two links: (2.9) with the PLANT block's values; one link: (2.7);
+    chain: a serial arm read from a model file (``plant.model``, see :mod:`neuroadapt.models`)."""
 
-    kind: Literal["two_link", "one_link"] = Field("two_link", description="two_link (2.9) or one_link (2.7).")
+    kind: Literal["two_link", "one_link", "chain"] = Field(
+        "two_link", description="two_link (2.9), one_link (2.7) or chain (a model file).")
     p1: PosFloat = Field(3.473, description="p1 = I1 + I2 + m2 l1² [kg m²] (two links).")
     p2: PosFloat = Field(0.242, description="p2 = m2 l1 lc2, the cos q2 coefficient [kg m²] (two links).")
     p3: PosFloat = Field(0.196, description="p3 = I2 = M22 [kg m²] (two links).")
@@ -39,6 +82,15 @@ class Plant(Config):
     fv2: float = Field(1.1, ge=0, description="Viscous friction of joint 2 [N m s] (two links).")
     J: PosFloat = Field(1.0 / 33.13, description="Inertia J [kg m²] (one link; 1/J = 33.13).")
     B: float = Field(0.33 / 33.13, ge=0, description="Viscous friction B [N m s] (one link; B/J = 0.33).")
+    # the file is ``plant.model`` in scenarios (the attribute is ``source``: ``model()`` is
+    # the plant object, as for the closed forms)
+    source: str | None = Field(None, alias="model",
+                               description="Chain: a bundled model (neuroadapt.models.available()) "
+                                           "or the path of a URDF or MJCF file.")
+    payload: Payload | None = Field(None, description="Chain: a point mass on the last link (default: none).")
+    gravity: list[float] | None = Field(None, description="Chain: gravity vector in base coordinates [m/s²] "
+                                                          "(default: the file's).")
+    friction: Friction | None = Field(None, description="Chain: per-joint friction (default: the file's).")
 
     @model_validator(mode="after")
     def _positive_mass(self):
@@ -48,57 +100,126 @@ class Plant(Config):
                              "is not positive definite for every q2; need p1 p3 > p3² + p2²")
         return self
 
+    @model_validator(mode="after")
+    def _chain_fields(self):
+        given = [f for f, a in (("model", "source"), ("payload", "payload"), ("gravity", "gravity"),
+                                ("friction", "friction")) if getattr(self, a) is not None]
+        if self.kind != "chain":
+            if given:
+                raise ValueError(f"plant.{given[0]} applies to plant.kind = 'chain' only, not {self.kind!r}")
+            return self
+        if self.source is None:
+            from .models import available
+
+            raise ValueError("plant.model is required for plant.kind = 'chain': a bundled model "
+                             f"({', '.join(available())}) or the path of a URDF or MJCF file")
+        try:
+            base = self._base()
+        except ScenarioError as err:
+            raise ValueError(f"plant.model = {self.source!r}: {err}") from None
+        n = base.n
+        if self.gravity is not None and len(self.gravity) != 3:
+            raise ValueError(f"plant.gravity = {self.gravity} must have 3 entries (base coordinates)")
+        if self.friction is not None:
+            for f in ("viscous", "coulomb", "width"):
+                v = getattr(self.friction, f)
+                if v is not None and np.any(_act.per_joint(v, n, f"plant.friction.{f}") < 0):
+                    raise ValueError(f"plant.friction.{f} = {v} must be >= 0")
+        return self
+
+    def _base(self):
+        """The chain as read from ``plant.model`` (cached), without this scenario's overrides."""
+        return _load_model(self.source, _model_stamp(self.source))
+
     @property
     def n(self) -> int:
+        if self.kind == "chain":
+            return self._base().n
         return 2 if self.kind == "two_link" else 1
 
     @property
     def code(self) -> int:
-        return _kp.TWO_LINK if self.kind == "two_link" else _kp.ONE_LINK
+        return {"two_link": _kp.TWO_LINK, "one_link": _kp.ONE_LINK, "chain": _kp.CHAIN}[self.kind]
 
     def model(self):
+        """The plant object: :class:`~neuroadapt.models.TwoLinkArm`,
+        :class:`~neuroadapt.models.OneLinkMotor`, or the :class:`~neuroadapt.models.Chain`
+        with this scenario's payload, gravity and friction applied."""
         from .models import OneLinkMotor, TwoLinkArm
 
         if self.kind == "two_link":
             return TwoLinkArm(self.p1, self.p2, self.p3, self.fv1, self.fv2)
-        return OneLinkMotor(self.J, self.B)
+        if self.kind == "one_link":
+            return OneLinkMotor(self.J, self.B)
+        ch = self._base()
+        if self.payload is not None:
+            ch = ch.with_payload(self.payload.mass, self.payload.com)
+        if self.gravity is not None:
+            ch = ch.with_gravity(self.gravity)
+        if self.friction is not None:
+            ch = ch.with_friction(self.friction.viscous, self.friction.coulomb, self.friction.width)
+        return ch
+
+    @property
+    def effort_limits(self) -> np.ndarray | None:
+        """The chain model's joint effort limits (None for the closed forms or a file without them)."""
+        return self._base().effort_limits if self.kind == "chain" else None
 
     def pack(self) -> np.ndarray:
-        return self.model().params()
+        m = self.model()
+        return m.pack() if self.kind == "chain" else m.params()
 
 
 class Deadzone(Config):
-    """Input deadzone (3.1) with widths d⁺(t) > 0 > d⁻(t).
+    """Input deadzone (3.1) with widths d⁺(t) > 0 > d⁻(t), per joint.
 
     Default profile (SPEC §2): d⁺ = 0.35 + 0.05 sin(0.5 t), d⁻ = −0.14 − 0.04 sin(0.7 t),
-    the same on every joint.
+    the same on every joint.  Every width parameter is a number (every joint) or a list
+    with one value per joint.
     """
 
     kind: Literal["none", "constant", "sinusoidal", "random"] = Field(
         "sinusoidal", description="none, constant, sinusoidal, or random piecewise-constant.")
     joints: list[bool] | None = Field(None, description="Deadzone on per joint (default: all on).")
-    d_plus: PosFloat = Field(0.35, description="d⁺ (constant) or its mean (sinusoidal) [N m].")
-    d_minus: float = Field(-0.14, lt=0, description="d⁻ (constant) or its mean (sinusoidal) [N m].")
-    d_plus_amplitude: float = Field(0.05, description="Sinusoidal: amplitude of d⁺ [N m].")
-    d_plus_omega: float = Field(0.5, ge=0, description="Sinusoidal: angular frequency of d⁺ [rad/s].")
-    d_plus_phase: float = Field(0.0, description="Sinusoidal: phase of d⁺ [rad].")
-    d_minus_amplitude: float = Field(-0.04, description="Sinusoidal: amplitude of d⁻ [N m].")
-    d_minus_omega: float = Field(0.7, ge=0, description="Sinusoidal: angular frequency of d⁻ [rad/s].")
-    d_minus_phase: float = Field(0.0, description="Sinusoidal: phase of d⁻ [rad].")
+    d_plus: PerJoint = Field(0.35, description="d⁺ (constant) or its mean (sinusoidal) [N m], per joint.")
+    d_minus: PerJoint = Field(-0.14, description="d⁻ (constant) or its mean (sinusoidal) [N m], per joint.")
+    d_plus_amplitude: PerJoint = Field(0.05, description="Sinusoidal: amplitude of d⁺ [N m], per joint.")
+    d_plus_omega: PerJoint = Field(0.5, description="Sinusoidal: angular frequency of d⁺ [rad/s], per joint.")
+    d_plus_phase: PerJoint = Field(0.0, description="Sinusoidal: phase of d⁺ [rad], per joint.")
+    d_minus_amplitude: PerJoint = Field(-0.04, description="Sinusoidal: amplitude of d⁻ [N m], per joint.")
+    d_minus_omega: PerJoint = Field(0.7, description="Sinusoidal: angular frequency of d⁻ [rad/s], per joint.")
+    d_minus_phase: PerJoint = Field(0.0, description="Sinusoidal: phase of d⁻ [rad], per joint.")
     segment: PosFloat = Field(1.0, description="Random: duration of each constant segment [s].")
     d_plus_range: list[float] = Field([0.3, 0.4], description="Random: d⁺ uniform in [lo, hi] [N m].")
     d_minus_range: list[float] = Field([-0.18, -0.1], description="Random: d⁻ uniform in [lo, hi] [N m].")
     seed: int = Field(0, ge=0, description="Random: seed of the width sequence.")
 
+    #: the per-joint fields, in the order of a joint's sinusoidal profile block
+    PER_JOINT: ClassVar[tuple[str, ...]] = ("d_plus", "d_plus_amplitude", "d_plus_omega", "d_plus_phase",
+                 "d_minus", "d_minus_amplitude", "d_minus_omega", "d_minus_phase")
+
     @model_validator(mode="after")
     def _check(self):
+        def a(f):
+            return np.atleast_1d(np.asarray(getattr(self, f), dtype=float))
+
+        if np.any(a("d_plus") <= 0):
+            raise ValueError(f"actuator.deadzone.d_plus = {self.d_plus} must be > 0")
+        if np.any(a("d_minus") >= 0):
+            raise ValueError(f"actuator.deadzone.d_minus = {self.d_minus} must be < 0")
+        for f in ("d_plus_omega", "d_minus_omega"):
+            if np.any(a(f) < 0):
+                raise ValueError(f"actuator.deadzone.{f} = {getattr(self, f)} must be >= 0")
         if self.kind == "sinusoidal":
-            if self.d_plus - abs(self.d_plus_amplitude) <= 0:
-                raise ValueError(f"d_plus - |d_plus_amplitude| = {self.d_plus - abs(self.d_plus_amplitude):g} "
-                                 "must stay > 0 (d⁺(t) > 0)")
-            if self.d_minus + abs(self.d_minus_amplitude) >= 0:
-                raise ValueError(f"d_minus + |d_minus_amplitude| = {self.d_minus + abs(self.d_minus_amplitude):g} "
-                                 "must stay < 0 (d⁻(t) < 0)")
+            # d⁺(t) > 0 > d⁻(t) for all t (per joint; other lengths are refused by the scenario)
+            for mean, amp, sign, rule in (("d_plus", "d_plus_amplitude", 1, "> 0 (d⁺(t) > 0)"),
+                                          ("d_minus", "d_minus_amplitude", -1, "< 0 (d⁻(t) < 0)")):
+                m, w = a(mean), np.abs(a(amp))
+                if m.size == w.size or 1 in (m.size, w.size):
+                    edge = m - sign * w
+                    if np.any(sign * edge <= 0):
+                        op = "-" if sign > 0 else "+"
+                        raise ValueError(f"{mean} {op} |{amp}| = {_show(edge)} must stay {rule}")
         for name, rng, sign in (("d_plus_range", self.d_plus_range, 1), ("d_minus_range", self.d_minus_range, -1)):
             if len(rng) != 2 or not rng[0] <= rng[1] or not (sign * rng[0] > 0 and sign * rng[1] > 0):
                 raise ValueError(f"{name} = {rng} must be [lo, hi] with lo <= hi, "
@@ -106,17 +227,31 @@ class Deadzone(Config):
         return self
 
 
+def _show(a: np.ndarray) -> str:
+    """One number as before (``0.3``), several as a list."""
+    return f"{a[0]:g}" if a.size == 1 else "[" + ", ".join(f"{x:g}" for x in a) + "]"
+
+
 class InverseDeadzone(Config):
-    """Inverse deadzone (3.2), block Inv_DZ, built on the upper bounds d̄⁺, d̄⁻ of the widths."""
+    """Inverse deadzone (3.2), block Inv_DZ, built on the upper bounds d̄⁺, d̄⁻ of the widths
+    (a number for every joint, or one per joint)."""
 
     enabled: bool = Field(True, description="Apply the inverse deadzone to the controller torque.")
-    dbar_plus: float = Field(0.4, ge=0, description="d̄⁺ [N m].")
-    dbar_minus: float = Field(-0.18, le=0, description="d̄⁻ [N m].")
+    dbar_plus: PerJoint = Field(0.4, description="d̄⁺ ≥ 0 [N m], per joint.")
+    dbar_minus: PerJoint = Field(-0.18, description="d̄⁻ ≤ 0 [N m], per joint.")
+
+    @model_validator(mode="after")
+    def _signs(self):
+        if np.any(np.asarray(self.dbar_plus, dtype=float) < 0):
+            raise ValueError(f"actuator.inverse.dbar_plus = {self.dbar_plus} must be >= 0")
+        if np.any(np.asarray(self.dbar_minus, dtype=float) > 0):
+            raise ValueError(f"actuator.inverse.dbar_minus = {self.dbar_minus} must be <= 0")
+        return self
 
 
 class Actuator(Config):
     """Actuator: controller torque τ → inverse deadzone (3.2) → u → ``chain`` elements,
-    in the listed order → deadzone (3.1) → τ_in.
+    in the listed order → deadzone (3.1) → τ_in, on every joint.
 
     ``chain`` is empty by default (the thesis actuator).  Each element's parameters
     live in the section of its name (``actuator.saturation.u_max`` …) and are used
@@ -135,33 +270,59 @@ class Actuator(Config):
     delay: _act.Delay = Field(default_factory=_act.Delay)
     smooth_deadzone: _act.SmoothDeadzone = Field(default_factory=_act.SmoothDeadzone)
 
+    def check(self, n: int, dt: float, effort_limits=None) -> None:
+        """Per-joint lengths of every deadzone and inverse parameter, then the chain
+        (:func:`neuroadapt.actuators.check_chain`)."""
+        dz = self.deadzone
+        if dz.joints is not None and len(dz.joints) != n:
+            raise ValueError(f"actuator.deadzone.joints = {dz.joints} must have {n} entries (one per joint)")
+        for f in Deadzone.PER_JOINT:
+            _act.per_joint(getattr(dz, f), n, f"actuator.deadzone.{f}")
+        for f in ("dbar_plus", "dbar_minus"):
+            _act.per_joint(getattr(self.inverse, f), n, f"actuator.inverse.{f}")
+        _act.check_chain(self, n, dt, effort_limits)
+
     def initial_state(self, n: int, dt: float) -> np.ndarray:
         """The chain's discrete state at t = 0 (see :func:`neuroadapt.actuators.pack_chain`)."""
         return _act.pack_chain(self, n, dt)[1]
 
-    def pack(self, n: int, horizon: float, dt: float = 1e-4) -> np.ndarray:
+    def pack(self, n: int, horizon: float, dt: float = 1e-4, effort_limits=None) -> np.ndarray:
+        """The actuator array ``ap`` of :mod:`neuroadapt._kernels.actuators` for n joints;
+        ``effort_limits``: the saturation's default limits (a chain model's)."""
         dz = self.deadzone
         kind = {"none": _ka.DZ_NONE, "constant": _ka.DZ_CONSTANT, "sinusoidal": _ka.DZ_SINUSOIDAL,
                 "random": _ka.DZ_RANDOM}[dz.kind]
-        joints = dz.joints if dz.joints is not None else [True] * n
-        head = [kind, float(self.inverse.enabled), self.inverse.dbar_plus, self.inverse.dbar_minus,
-                float(joints[0]), float(joints[1]) if n > 1 else 0.0, 0.0]
+        on = np.array(dz.joints if dz.joints is not None else [True] * n, dtype=float)
+        pj = {f: _act.per_joint(getattr(dz, f), n, f"actuator.deadzone.{f}") for f in Deadzone.PER_JOINT}
         if dz.kind == "constant":
-            prof = [dz.d_plus, dz.d_minus]
+            block = np.stack([pj["d_plus"], pj["d_minus"]], axis=1)  # (n, 2): a joint's parameters
+            prof = [*pj["d_plus"], *pj["d_minus"]]
         elif dz.kind == "sinusoidal":
-            prof = [dz.d_plus, dz.d_plus_amplitude, dz.d_plus_omega, dz.d_plus_phase,
-                    dz.d_minus, dz.d_minus_amplitude, dz.d_minus_omega, dz.d_minus_phase]
+            block = np.stack([pj[f] for f in Deadzone.PER_JOINT], axis=1)  # (n, 8), joint-major
+            prof = list(block.reshape(-1))
         elif dz.kind == "random":
             n_seg = int(math.floor(horizon / dz.segment)) + 1
             rng = np.random.default_rng(np.random.SeedSequence([dz.seed, 3]))
             w = np.empty((n_seg, n, 2))
             w[:, :, 0] = rng.uniform(dz.d_plus_range[0], dz.d_plus_range[1], (n_seg, n))
             w[:, :, 1] = rng.uniform(dz.d_minus_range[0], dz.d_minus_range[1], (n_seg, n))
+            block = None
             prof = [dz.segment, n_seg, *w.reshape(-1)]
         else:
+            block = None
             prof = []
+        # the joint whose widths each joint copies: the first with the same switch and profile
+        same = list(range(n))
+        if block is not None:
+            for j in range(n):
+                same[j] = next(i for i in range(j + 1) if on[i] == on[j] and np.array_equal(block[i], block[j]))
+        blocks = [on, _act.per_joint(self.inverse.dbar_plus, n, "actuator.inverse.dbar_plus"),
+                  _act.per_joint(self.inverse.dbar_minus, n, "actuator.inverse.dbar_minus"), np.array(same, float)]
+        head = [float(kind), float(self.inverse.enabled), float(n), 0.0, 0.0]
+        head += [x for b in blocks for x in b]
+        head[_ka.PROFILE_AT] = float(len(head))
         head[_ka.CHAIN_AT] = float(len(head) + len(prof))
-        return np.array(head + prof + _act.pack_chain(self, n, dt)[0], dtype=float)
+        return np.array(head + prof + _act.pack_chain(self, n, dt, effort_limits)[0], dtype=float)
 
 
 class SineTerm(Config):
@@ -272,15 +433,20 @@ class Scenario(Config):
         n = self.plant.n
         kind = self.controller.kind
         if self.plant.kind not in ctl.PLANTS[kind]:
+            allowed = ", ".join(k for k, p in ctl.PLANTS.items() if self.plant.kind in p)
+            why = (": its kernel is written for the thesis two-link arm and the one-link motor only "
+                   "(the model-based and network laws for n joints come with the controller registry)"
+                   if self.plant.kind == "chain" else "")
             raise ValueError(f"controller.kind = {kind!r} is not available for plant.kind = "
-                             f"{self.plant.kind!r} (allowed: {', '.join(k for k, p in ctl.PLANTS.items() if self.plant.kind in p)})")
+                             f"{self.plant.kind!r}{why} (allowed: {allowed})")
         checks = [(f"reference.{k}", v) for k, v in self.reference.vectors()]
-        checks += [("actuator.deadzone.joints", self.actuator.deadzone.joints),
-                   ("simulation.q0", self.simulation.q0), ("simulation.qd0", self.simulation.qd0)]
+        checks += [("simulation.q0", self.simulation.q0), ("simulation.qd0", self.simulation.qd0)]
         c = self.controller
         for f in ("kp", "ki", "kd", "offset", "amplitude", "omega", "phase"):
             if hasattr(c, f):
                 checks.append((f"controller.{f}", getattr(c, f)))
+        for i, h in enumerate(getattr(c, "harmonics", [])):
+            checks += [(f"controller.harmonics.{i}.{f}", getattr(h, f)) for f in ("amplitude", "omega", "phase")]
         for path, v in checks:
             if v is not None and len(v) != n:
                 raise ValueError(f"{path} = {v} must have {n} entries (one per joint)")
@@ -294,7 +460,7 @@ class Scenario(Config):
     def _hardware(self):
         # actuator chain, sampled-data period and sensors against the fine grid dt
         dt = self.simulation.dt
-        _act.check_chain(self.actuator, self.plant.n, dt)
+        self.actuator.check(self.plant.n, dt, self.plant.effort_limits)
         period = self.controller.period
         if period is not None:
             m = round(period / dt)
@@ -311,7 +477,7 @@ class Scenario(Config):
 
     # ---- conversions -------------------------------------------------------------
     def to_dict(self) -> dict:
-        return self.model_dump(mode="json", exclude_none=True)
+        return self.model_dump(mode="json", exclude_none=True, by_alias=True)
 
     def to_toml(self, path: str | Path | None = None) -> str:
         text = tomli_w.dumps(self.to_dict())
@@ -408,7 +574,7 @@ def set_path(data: dict, path: str, value: Any) -> None:
 
 
 _SECTIONS = {"": ("plant", "actuator", "reference", "controller", "simulation", "sensors"),
-             "actuator": ("deadzone", "inverse", *_act.ELEMENTS)}
+             "actuator": ("deadzone", "inverse", *_act.ELEMENTS), "plant": ("payload", "friction")}
 
 
 # ---- presets ------------------------------------------------------------------------
@@ -428,6 +594,76 @@ PRESETS: dict[str, dict] = {
 }
 
 
+#: The joint-space arm presets: a smooth sinusoid about a pose inside the joint limits,
+#: PID, a thesis-style deadzone on every joint scaled to that joint's torque range, and the
+#: drives' torque limits (saturation at the model's effort limits).
+_ARM_PRESETS = {
+    "panda-track": {
+        "model": "panda", "label": "Franka-Panda-class 7-joint arm",
+        # Franka's "ready" pose; ±0.3 rad stays inside every joint's limits
+        "pose": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785],
+        "kp": [200.0, 600.0, 400.0, 350.0, 20.0, 20.0, 10.0],
+        "kd": [20.0, 60.0, 40.0, 35.0, 2.0, 2.0, 1.0],
+        "ki": [100.0, 300.0, 200.0, 175.0, 10.0, 10.0, 5.0],
+    },
+    "ur5e-track": {
+        "model": "ur5e", "label": "UR5e-class 6-joint arm",
+        # the usual home pose (upper arm horizontal, forearm up, wrist down)
+        "pose": [0.0, -1.571, 1.571, -1.571, -1.571, 0.0],
+        "kp": [400.0, 1000.0, 350.0, 20.0, 10.0, 5.0],
+        "kd": [40.0, 100.0, 35.0, 2.0, 1.0, 0.5],
+        "ki": [200.0, 500.0, 175.0, 10.0, 5.0, 2.5],
+    },
+}
+#: Amplitude [rad] and angular frequency [rad/s] of every joint's path in the arm presets.
+ARM_AMPLITUDE = 0.3
+ARM_OMEGA = 1.0
+#: The torque range [N m] the thesis deadzone widths are taken relative to: joint j's widths
+#: and inverse bounds are the thesis values times τ_max,j / THESIS_TORQUE_RANGE.
+THESIS_TORQUE_RANGE = 10.0
+
+
+def scaled_deadzone(effort_limits) -> dict:
+    """The thesis deadzone (d⁺ = 0.35 + 0.05 sin 0.5t, d⁻ = −0.14 − 0.04 sin 0.7t, inverse
+    bounds d̄⁺ = 0.4, d̄⁻ = −0.18 [N m]) scaled per joint by c_j = τ_max,j / 10 N m, as the
+    ``actuator.deadzone`` and ``actuator.inverse`` sections (frequencies and phases unchanged).
+
+    The thesis arm's drives deliver torques of a few N m; 10 N m is taken as its torque
+    range, so the mean width d⁺ is 3.5 % and d̄⁺ 4 % of each joint's effort limit.
+    """
+    c = np.asarray(effort_limits, dtype=float) / THESIS_TORQUE_RANGE
+
+    def s(x):
+        return [round(float(x * cj), 9) for cj in c]
+    dz = {"kind": "sinusoidal", "d_plus": s(0.35), "d_plus_amplitude": s(0.05), "d_plus_omega": 0.5,
+          "d_minus": s(-0.14), "d_minus_amplitude": s(-0.04), "d_minus_omega": 0.7}
+    return {"deadzone": dz, "inverse": {"dbar_plus": s(0.4), "dbar_minus": s(-0.18)}}
+
+
+def _arm_preset(spec: dict) -> dict:
+    from .models import load
+
+    limits = load(spec["model"]).effort_limits
+    n = len(spec["pose"])
+    return {
+        "plant": {"kind": "chain", "model": spec["model"]},
+        "actuator": {**scaled_deadzone(limits), "chain": ["saturation"]},
+        "reference": {"offset": spec["pose"], "amplitude": [ARM_AMPLITUDE] * n, "omega": [ARM_OMEGA] * n},
+        "controller": {"kind": "pid", "kp": spec["kp"], "ki": spec["ki"], "kd": spec["kd"]},
+    }
+
+
+for _name, _spec in _ARM_PRESETS.items():
+    PRESETS[_name] = {
+        "description": f"{_spec['label']} (bundled model {_spec['model']!r}, gravity on), PID per joint, "
+                       f"q_d = pose + {ARM_AMPLITUDE} sin t on every joint, thesis-style deadzone on every "
+                       "joint scaled to its effort limit (× τ_max / 10 N m), saturation at the effort limits, "
+                       "10 s at dt = 1e-4.",
+        "controller": {"kind": "pid"},
+        "build": _spec,
+    }
+
+
 def presets() -> dict[str, str]:
     """Preset names and their one-line descriptions."""
     return {k: v["description"] for k, v in PRESETS.items()}
@@ -440,10 +676,12 @@ def preset(name: str, controller: str | None = None, variant: str | None = None,
     Parameters
     ----------
     name : str
-        ``"thesis-2link"`` or ``"thesis-1link"`` (see :func:`presets`).
+        ``"thesis-2link"``, ``"thesis-1link"``, ``"panda-track"`` or ``"ur5e-track"``
+        (see :func:`presets`).  The arm presets scale the thesis deadzone to each joint:
+        widths and inverse bounds times c_j = τ_max,j / 10 N m (:func:`scaled_deadzone`).
     controller : str, optional
         Controller kind (see :func:`neuroadapt.controllers.available`); default: the
-        preset's.
+        preset's (with the preset's gains; another kind starts from its defaults).
     variant : {"thesis", "corrected"}, optional
         For ``slnn`` / ``mlnn``; default ``"thesis"``.
     overrides : dict, optional
@@ -452,10 +690,13 @@ def preset(name: str, controller: str | None = None, variant: str | None = None,
     if name not in PRESETS:
         raise ScenarioError(f"preset {name!r} does not exist (allowed: {', '.join(PRESETS)})")
     data = copy.deepcopy(PRESETS[name])
+    if "build" in data:
+        data = {"description": data["description"], **_arm_preset(data.pop("build"))}
     if controller is not None:
         if controller not in ctl.KINDS:
             raise ScenarioError(f"controller {controller!r} does not exist (allowed: {', '.join(ctl.KINDS)})")
-        data["controller"] = {"kind": controller}
+        if controller != data["controller"]["kind"]:  # the preset's own kind keeps its gains
+            data["controller"] = {"kind": controller}
     kind = data["controller"]["kind"]
     if variant is not None:
         if kind not in ("slnn", "mlnn"):

@@ -65,7 +65,8 @@ def assemble(s: Scenario) -> Assembled:
     x0 = np.concatenate([q0, qd0, packed.x0])
     states = {k: (2 * n + off, shape) for k, (off, shape) in packed.states.items()}
     sp, hs = pack_hardware(s, packed.x0.size)
-    return Assembled(s.plant.code, s.plant.pack(), s.actuator.pack(n, s.simulation.horizon, s.simulation.dt), rp,
+    ap = s.actuator.pack(n, s.simulation.horizon, s.simulation.dt, s.plant.effort_limits)
+    return Assembled(s.plant.code, s.plant.pack(), ap, rp,
                      packed.code, packed.params, x0, n, states, info, sp, hs)
 
 

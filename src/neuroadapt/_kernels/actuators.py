@@ -6,21 +6,26 @@ Signal path of one joint::
 
     τ (controller) ─ inverse deadzone (3.2) ─ u ─ chain[0] ─ … ─ chain[-1] ─ deadzone (3.1) ─ τ_in
 
-Actuator parameter array ``ap`` (built by :meth:`neuroadapt.scenario.Actuator.pack`):
+Actuator parameter array ``ap`` (built by :meth:`neuroadapt.scenario.Actuator.pack`),
+for n joints (every per-joint block has n entries, joint j at offset j):
 
-====  =====================================================================
-0     deadzone profile kind: 0 none, 1 constant, 2 sinusoidal, 3 random
-1     inverse deadzone on (1.0) or off (0.0)
-2, 3  inverse bounds d̄⁺, d̄⁻
-4, 5  deadzone on for joint 1, 2 (1.0 / 0.0)
-6     index of the chain block in ``ap``
-7 …   profile: constant ``[d⁺, d⁻]``; sinusoidal
-      ``[d⁺0, a⁺, ω⁺, φ⁺, d⁻0, a⁻, ω⁻, φ⁻]`` with d(t) = d0 + a sin(ω t + φ);
-      random ``[T_seg, n_seg, (d⁺, d⁻) for each segment and joint …]``
-chain ``[n_el, element, element, …]``, each element
-      ``[kind, state offset, n_par, n_par parameters]`` (per-joint parameters,
-      joint-major within each parameter: ``[p_1 … p_n, q_1 … q_n, …]``)
-====  =====================================================================
+==========  =============================================================
+0           deadzone profile kind: 0 none, 1 constant, 2 sinusoidal, 3 random
+1           inverse deadzone on (1.0) or off (0.0)
+2           n, the number of joints
+3           index of the chain block in ``ap``
+4           index P of the profile block in ``ap``
+5 …         per joint: deadzone on (1.0 / 0.0); inverse bound d̄⁺; inverse bound
+            d̄⁻; the joint whose widths this joint's equal (itself, or an earlier
+            joint with the same profile parameters: its widths are copied, not
+            evaluated again)
+P …         profile: constant ``[d⁺ (n), d⁻ (n)]``; sinusoidal, per joint
+            ``[d⁺0, a⁺, ω⁺, φ⁺, d⁻0, a⁻, ω⁻, φ⁻]`` with d(t) = d0 + a sin(ω t + φ);
+            random ``[T_seg, n_seg, (d⁺, d⁻) for each segment and joint …]``
+chain       ``[n_el, element, element, …]``, each element
+            ``[kind, state offset, n_par, n_par parameters]`` (per-joint parameters,
+            joint-major within each parameter: ``[p_1 … p_n, q_1 … q_n, …]``)
+==========  =============================================================
 
 State of the chain (``hs``, the hardware state array; ``hs[0]`` counts the committed
 fine steps): the stateful elements (backlash, backlash inverse, delay) are *explicitly
@@ -42,8 +47,18 @@ DZ_CONSTANT = 1
 DZ_SINUSOIDAL = 2
 DZ_RANDOM = 3
 
-CHAIN_AT = 6
-PROFILE = 7
+N_AT = 2
+CHAIN_AT = 3
+PROFILE_AT = 4
+HEAD = 5
+#: the per-joint blocks after the head: deadzone on, d̄⁺, d̄⁻, the joint whose widths are copied
+B_ON = 0
+B_DBAR_PLUS = 1
+B_DBAR_MINUS = 2
+B_SAME = 3
+N_BLOCKS = 4
+#: entries per joint of the sinusoidal profile
+SIN_STRIDE = 8
 
 EL_SATURATION = 1
 EL_BACKLASH = 2
@@ -151,12 +166,13 @@ def softplus(a):
 def widths(ap, t, j, n):
     """Deadzone widths (d⁺(t), d⁻(t)) of joint ``j``; (0, 0) where it is off."""
     kind = int(ap[0])
-    if kind == DZ_NONE or ap[4 + j] == 0.0:
+    if kind == DZ_NONE or ap[HEAD + B_ON * n + j] == 0.0:
         return 0.0, 0.0
-    p = PROFILE
+    p = int(ap[PROFILE_AT])
     if kind == DZ_CONSTANT:
-        return ap[p], ap[p + 1]
+        return ap[p + j], ap[p + n + j]
     if kind == DZ_SINUSOIDAL:
+        p += SIN_STRIDE * j
         return (ap[p] + ap[p + 1] * np.sin(ap[p + 2] * t + ap[p + 3]),
                 ap[p + 4] + ap[p + 5] * np.sin(ap[p + 6] * t + ap[p + 7]))
     n_seg = int(ap[p + 1])
@@ -216,7 +232,8 @@ def chain_element(ap, i, j, n, u, hs, step, commit):
 def joint_step(ap, j, n, tau, d_plus, d_minus, hs, step, commit):
     """Joint ``j``: controller torque τ → command u (inverse deadzone) → chain →
     deadzone with widths (d⁺, d⁻) → τ_in.  Returns ``(u, τ_in)``."""
-    u = inverse_deadzone(tau, ap[2], ap[3]) if ap[1] != 0.0 else tau
+    u = (inverse_deadzone(tau, ap[HEAD + B_DBAR_PLUS * n + j], ap[HEAD + B_DBAR_MINUS * n + j])
+         if ap[1] != 0.0 else tau)
     v = u
     c0 = int(ap[CHAIN_AT])
     i = c0 + 1
@@ -247,21 +264,16 @@ def apply_rows(ap, sig, tau_row, u_row, tau_in_row, dp_row, dm_row, hs, commit):
 def widths_into(ap, t, n, sig, dp_row, dm_row):
     """The deadzone widths at t into rows ``dp_row``, ``dm_row`` of ``sig``.
 
-    The constant and sinusoidal profiles are the same for every joint where the
-    deadzone is on, so they are evaluated once."""
-    kind = int(ap[0])
-    dp = 0.0
-    dm = 0.0
-    have = False
+    A joint with the same profile as an earlier one (the thesis: every joint) copies
+    that joint's widths instead of evaluating the same sines again."""
+    s0 = HEAD + B_SAME * n
     for j in range(n):
-        if kind == DZ_RANDOM or ap[4 + j] == 0.0:
+        src = int(ap[s0 + j])
+        if src != j:
+            sig[dp_row, j] = sig[dp_row, src]
+            sig[dm_row, j] = sig[dm_row, src]
+        else:
             sig[dp_row, j], sig[dm_row, j] = widths(ap, t, j, n)
-            continue
-        if not have:
-            dp, dm = widths(ap, t, j, n)
-            have = True
-        sig[dp_row, j] = dp
-        sig[dm_row, j] = dm
 
 
 @njit(cache=True)

@@ -58,7 +58,7 @@ def copy_time_signals(src, dst):
 
 
 @njit(cache=True, _nrt=False, inline='always')
-def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, commit, record):
+def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pws, commit, record):
     """ẋ = f(t, x) of the closed loop; returns True if the law has an estimate f̂.
 
     ``sig`` must hold the time signals at t (:func:`time_signals`); the rest of the
@@ -67,9 +67,10 @@ def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, co
     :mod:`.sensors`, :mod:`.sampled`).  A sampled controller's torque is the one held
     since its last sample (ẋ_c = 0 here).  ``commit``: this is the step's first stage,
     which advances the actuator chain's discrete states.  ``record``: the signals are
-    kept, so the record-only ones (the true f) are computed too.
+    kept, so the record-only ones (the true f) are computed too.  ``pws``: the plant's
+    work array (:func:`.plants.work_size`).  n, the number of joints, is ``sig.shape[1]``.
     """
-    n = plants.n_joints(plant_kind)
+    n = sig.shape[1]
     for j in range(n):
         sig[Q_M, j] = x[j]
         sig[QD_M, j] = x[n + j]
@@ -82,10 +83,7 @@ def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, co
         has_est = controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, x, 2 * n, dx, 2 * n,
                                   work, warm, record)
     actuators.apply_rows(ap, sig, TAU, U, TAU_IN, D_PLUS, D_MINUS, hs, commit)
-    a1, a2 = plants.accel(plant_kind, pp, c2, s2, x[n], x[2 * n - 1], sig[TAU_IN, 0], sig[TAU_IN, n - 1])
-    dx[n] = a1
-    if n == 2:
-        dx[3] = a2
+    plants.accel_into(plant_kind, pp, c2, s2, x, sig[TAU_IN], pws, dx)
     for j in range(n):
         dx[j] = x[n + j]
         if has_est:
@@ -148,15 +146,16 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
     (one call in all for a continuous controller).
     """
     nx = x0.shape[0]
-    n = plants.n_joints(plant_kind)
+    n = acc.shape[1]
     xb = np.empty(2 * nx)  # the state x, then the stage state
     xb[:nx] = x0
     kb = np.empty(4 * nx)  # k1 … k4
     # the signals at t_k (stage 1: the recorded ones), t_k + h/2 (stages 2, 3), t_{k+1}
     sigs = np.zeros((3, N_SIG, n))
     u_prev = np.zeros(n)
-    work = np.zeros(controllers.work_size(ckind, plant_kind, cp))
+    work = np.zeros(controllers.work_size(ckind, plant_kind, pp, cp))
     warm = np.zeros(warm_size(ckind, cp, n))
+    pws = np.zeros(plants.work_size(plant_kind, pp))
     acc[:, :] = 0.0
     m = sampled.period_steps(sp)
     time_signals(rp, ap, 0.0, n, sigs[0])
@@ -167,7 +166,7 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
             sampled.sample(k // m, k * dt, xb[:nx], plant_kind, pp, rp, ckind, cp, sp, hs, work, warm)
         last = n_steps if m == 0 else min(k + m - 1, n_steps)
         status, k = steps(k, last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, stride, bound,
-                          rec_x, rec_aux, acc, sp, hs, xb, kb, sigs, u_prev, work, warm)
+                          rec_x, rec_aux, acc, sp, hs, xb, kb, sigs, u_prev, work, warm, pws)
         if status != OK:
             break
     return status, min(k, n_steps), xb[:nx].copy()
@@ -175,7 +174,7 @@ def integrate(plant_kind, pp, ap, rp, ckind, cp, x0, dt, n_steps, stride, bound,
 
 @njit(cache=True, _nrt=False)
 def steps(k_first, k_last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, stride, bound,
-          rec_x, rec_aux, acc, sp, hs, xb, kb, sigs, u_prev, work, warm):
+          rec_x, rec_aux, acc, sp, hs, xb, kb, sigs, u_prev, work, warm, pws):
     """Steps k = k_first … k_last of :func:`integrate` on its buffers (``xb``: x, stage
     state; ``kb``: k1 … k4; ``sigs``: the signals at t_k, t_k + h/2, t_{k+1}, the first
     holding those at t_{k_first}).  Returns ``(status, k)``: the next step, or the step
@@ -230,7 +229,7 @@ def steps(k_first, k_last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, strid
                 sg = sig_e
             # the first stage commits the actuator chain's step and is recorded
             first = stage == 0
-            rhs(ts, xin, kout, sg, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, first, first)
+            rhs(ts, xin, kout, sg, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pws, first, first)
             if first:
                 accumulate(acc, sig, u_prev, k, n_steps, dt)
                 for j in range(n):
@@ -271,15 +270,16 @@ def estimate_error(X, off, theta, out):
 @njit(cache=True)
 def rhs_only(t, x, plant_kind, pp, ap, rp, ckind, cp, warm):
     """ẋ and the signals ``sig`` at (t, x): the same right-hand side, for scipy's solvers."""
-    n = plants.n_joints(plant_kind)
+    n = plants.n_joints(plant_kind, pp)
     dx = np.empty(x.shape[0])
     sig = np.zeros((N_SIG, n))
-    work = np.zeros(controllers.work_size(ckind, plant_kind, cp))
+    work = np.zeros(controllers.work_size(ckind, plant_kind, pp, cp))
+    pws = np.zeros(plants.work_size(plant_kind, pp))
     # continuous controller, stateless chain (solve_ivp has no fixed grid to step on)
     sp = np.zeros(sensors.NOISE)
     hs = np.zeros(actuators.chain_state_size(ap, n))
     time_signals(rp, ap, t, n, sig)
-    rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, False, True)
+    rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pws, False, True)
     return dx, sig
 
 

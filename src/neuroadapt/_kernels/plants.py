@@ -1,10 +1,26 @@
-"""Plant dynamics kernels: the one-link motor (2.7) and the planar two-link arm (2.9).
+"""Plant dynamics kernels: one array interface over three plant kinds.
 
-Parameter arrays ``pp``:
+Every plant is ``M(q) q̈ + b(q, q̇) = τ_in`` with the bias b = C(q, q̇) q̇ + g(q) +
+friction, on flat arrays, n a run-time value (:func:`n_joints`):
 
-* one link  (``ONE_LINK``): ``[J, B]``, dynamics ``J q̈ + B q̇ = τ_in``; θ = [J, B, dz].
+* :func:`mass_matrix` M(q), :func:`bias` b(q, q̇), :func:`inverse_dynamics`
+  τ = M q̈ + b, :func:`forward_dynamics` q̈ = M⁻¹ (τ − b), each with a caller-owned
+  work array ``ws`` of length :func:`work_size`; none allocates (``_nrt=False``).
+
+Plant kinds and their parameter arrays ``pp``:
+
+* one link  (``ONE_LINK``): ``[J, B]``, dynamics ``J q̈ + B q̇ = τ_in`` (2.7);
+  θ = [J, B, dz].
 * two links (``TWO_LINK``): ``[p1, p2, p3, fv1, fv2]``, dynamics (2.9)
   ``M(q) q̈ + C(q, q̇) q̇ + F_v q̇ = τ_in``; θ = [p1, p2, p3, fv1, fv2, dz1, dz2] (2.12).
+* a serial chain (``CHAIN``): the flat model array of :mod:`.chain` (RNEA, CRBA and a
+  Cholesky solve; gravity, viscous and Coulomb friction, armature).
+
+The two closed forms are the verified references (the thesis plants); they keep their
+own arithmetic, and the closed loop (:func:`accel_into`) reuses the cos q₂, sin q₂ its
+control law already computed.  Only the two-link and one-link kinds have the thesis
+regressors below (:func:`regressor_into`, :func:`filter_regressors`); the chain's
+regressor is :func:`.chain.regressor`.
 """
 
 from __future__ import annotations
@@ -12,23 +28,43 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from . import chain
+
 ONE_LINK = 0
 TWO_LINK = 1
+CHAIN = 2
 
 
 @njit(cache=True, _nrt=False)
-def n_joints(kind):
+def n_joints(kind, pp):
+    """Number of joints n of the plant."""
+    if kind == CHAIN:
+        return chain.n_joints(pp)
     return 1 if kind == ONE_LINK else 2
 
 
 @njit(cache=True, _nrt=False)
-def n_params(kind):
+def n_params(kind, pp):
+    """Length of the plant's parameter vector θ (the chain's: 13 n, see :mod:`.chain`)."""
+    if kind == CHAIN:
+        return chain.n_theta(pp)
     return 3 if kind == ONE_LINK else 7
 
 
-@njit(cache=True)
-def mass_matrix(kind, pp, q, M):
-    """M(q) (2.9); for one link M = [[J]]."""
+@njit(cache=True, _nrt=False)
+def work_size(kind, pp):
+    """Length of the work array ``ws`` of the dynamics functions (0 for the closed forms)."""
+    if kind == CHAIN:
+        return chain.work_size(pp)
+    return 0
+
+
+@njit(cache=True, _nrt=False)
+def mass_matrix(kind, pp, q, ws, M):
+    """M(q) into the (n, n) array ``M``: (2.9); [[J]] for one link; CRBA for a chain."""
+    if kind == CHAIN:
+        chain.mass_matrix(pp, q, ws, M)
+        return
     if kind == ONE_LINK:
         M[0, 0] = pp[0]
         return
@@ -39,9 +75,9 @@ def mass_matrix(kind, pp, q, M):
     M[1, 1] = pp[2]
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def coriolis_matrix(kind, pp, q, qd, C):
-    """C(q, q̇) (2.9); zero for one link."""
+    """C(q, q̇) (2.9); zero for one link (closed forms only)."""
     if kind == ONE_LINK:
         C[0, 0] = 0.0
         return
@@ -52,9 +88,9 @@ def coriolis_matrix(kind, pp, q, qd, C):
     C[1, 1] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def friction(kind, pp, qd, out):
-    """Viscous friction F_v q̇."""
+    """Viscous friction F_v q̇ (closed forms only)."""
     if kind == ONE_LINK:
         out[0] = pp[1] * qd[0]
         return
@@ -64,8 +100,9 @@ def friction(kind, pp, qd, out):
 
 @njit(cache=True, _nrt=False, inline='always')
 def trig(kind, q2):
-    """(cos q₂, sin q₂), the only trigonometry of the arm's dynamics; (1, 0) for one link."""
-    if kind == ONE_LINK:
+    """(cos q₂, sin q₂), the only trigonometry of the arm's dynamics; (1, 0) for one link
+    and for a chain (whose kernels do their own)."""
+    if kind != TWO_LINK:
         return 1.0, 0.0
     return np.cos(q2), np.sin(q2)
 
@@ -86,15 +123,65 @@ def accel(kind, pp, c2, s2, qd1, qd2, tau1, tau2):
     return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
 
 
-@njit(cache=True)
-def forward_dynamics(kind, pp, q, qd, tau_in, qdd):
-    """q̈ = M⁻¹ (τ_in − C q̇ − F_v q̇) into ``qdd`` (see :func:`accel`)."""
-    n = n_joints(kind)
+@njit(cache=True, _nrt=False)
+def bias(kind, pp, q, qd, ws, out):
+    """b(q, q̇) = C(q, q̇) q̇ + g(q) + friction into ``out`` (the closed forms: C q̇ + F_v q̇)."""
+    if kind == CHAIN:
+        chain.bias(pp, q, qd, ws, out)
+        return
+    if kind == ONE_LINK:
+        out[0] = pp[1] * qd[0]
+        return
+    h = pp[1] * np.sin(q[1])
+    out[0] = -h * qd[1] * qd[0] - h * (qd[0] + qd[1]) * qd[1] + pp[3] * qd[0]
+    out[1] = h * qd[0] * qd[0] + pp[4] * qd[1]
+
+
+@njit(cache=True, _nrt=False)
+def inverse_dynamics(kind, pp, q, qd, qdd, ws, out):
+    """τ = M(q) q̈ + b(q, q̇) into ``out`` (RNEA for a chain)."""
+    if kind == CHAIN:
+        chain.rnea(pp, q, qd, qdd, ws, out)
+        return
+    bias(kind, pp, q, qd, ws, out)
+    if kind == ONE_LINK:
+        out[0] += pp[0] * qdd[0]
+        return
+    c2 = np.cos(q[1])
+    out[0] += (pp[0] + 2.0 * pp[1] * c2) * qdd[0] + (pp[2] + pp[1] * c2) * qdd[1]
+    out[1] += (pp[2] + pp[1] * c2) * qdd[0] + pp[2] * qdd[1]
+
+
+@njit(cache=True, _nrt=False)
+def forward_dynamics(kind, pp, q, qd, tau_in, ws, qdd):
+    """q̈ = M⁻¹ (τ_in − b(q, q̇)) into ``qdd`` (``qdd`` must not alias the inputs).
+
+    The closed forms solve their 1×1 / 2×2 system explicitly (:func:`accel`), the chain
+    by CRBA + Cholesky (:func:`.chain.forward_dynamics`)."""
+    if kind == CHAIN:
+        chain.forward_dynamics(pp, q, qd, tau_in, ws, qdd)
+        return
+    n = n_joints(kind, pp)
     c2, s2 = trig(kind, q[n - 1])
     a1, a2 = accel(kind, pp, c2, s2, qd[0], qd[n - 1], tau_in[0], tau_in[n - 1])
     qdd[0] = a1
     if n == 2:
         qdd[1] = a2
+
+
+@njit(cache=True, _nrt=False, inline='always')
+def accel_into(kind, pp, c2, s2, x, tau_in, ws, dx):
+    """The closed loop's PLANT block: q̈ = M⁻¹ (τ_in − b) of the state x = [q, q̇, …]
+    into dx[n:2n].  For the closed forms c2, s2 = cos q₂, sin q₂ of this x (computed
+    once per evaluation for the law too); a chain ignores them."""
+    n = tau_in.shape[0]
+    if kind == CHAIN:
+        chain.forward_dynamics(pp, x[0:n], x[n:2 * n], tau_in, ws, dx[n:2 * n])
+        return
+    a1, a2 = accel(kind, pp, c2, s2, x[n], x[2 * n - 1], tau_in[0], tau_in[n - 1])
+    dx[n] = a1
+    if n == 2:
+        dx[3] = a2
 
 
 @njit(cache=True, _nrt=False)
@@ -129,8 +216,8 @@ def regressor_into(kind, c2, s2, qd1, qd2, v1, v2, a1, a2, Y, yo):
 
 @njit(cache=True)
 def slotine_li_regressor(kind, q, qd, v, a, Y):
-    """Y(q, q̇, v, a) into the (n, p) array ``Y`` (see :func:`regressor_into`)."""
-    n = n_joints(kind)
+    """Y(q, q̇, v, a) into the (n, p) array ``Y`` (see :func:`regressor_into`; closed forms)."""
+    n = 1 if kind == ONE_LINK else 2
     c2, s2 = trig(kind, q[n - 1])
     regressor_into(kind, c2, s2, qd[0], qd[n - 1], v[0], v[n - 1], a[0], a[n - 1], Y.reshape(-1), 0)
 

@@ -69,7 +69,7 @@ def sample(s, t, x, plant_kind, pp, rp, ckind, cp, sp, hs, work, warm):
     s − 1, kept in ``hs``) is taken here, at t_s, before the law is evaluated on
     x_c,s.  ``x`` is the closed-loop state; its part ``x[2n:]`` is updated in place.
     """
-    n = plants.n_joints(plant_kind)
+    n = plants.n_joints(plant_kind, pp)
     nxc = int(sp[NXC])
     xo = 2 * n
     o = int(sp[HS_AT]) + S_VECTORS + N_VECTORS * n + (int(sp[DELAY]) + 1) * 2 * n

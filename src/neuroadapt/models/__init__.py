@@ -36,7 +36,7 @@ class _Plant:
     def mass_matrix(self, q) -> np.ndarray:
         """Inertia matrix M(q), shape (n, n)."""
         M = np.zeros((self.n, self.n))
-        _k.mass_matrix(self.kind, self.params(), _vec(q, self.n, "q"), M)
+        _k.mass_matrix(self.kind, self.params(), _vec(q, self.n, "q"), np.zeros(0), M)
         return M
 
     def coriolis_matrix(self, q, qd) -> np.ndarray:
@@ -55,13 +55,13 @@ class _Plant:
         """Joint acceleration q̈ = M⁻¹ (τ_in − C q̇ − F_v q̇), shape (n,)."""
         qdd = np.zeros(self.n)
         _k.forward_dynamics(self.kind, self.params(), _vec(q, self.n, "q"), _vec(qd, self.n, "qd"),
-                            _vec(tau_in, self.n, "tau_in"), qdd)
+                            _vec(tau_in, self.n, "tau_in"), np.zeros(0), qdd)
         return qdd
 
     def regressor(self, q, qd, qdd) -> np.ndarray:
         """Regressor Y(q, q̇, q̈) (2.11) with ``Y @ theta == M q̈ + C q̇ + F_v q̇ + dz``."""
         qd = _vec(qd, self.n, "qd")
-        Y = np.zeros((self.n, _k.n_params(self.kind)))
+        Y = np.zeros((self.n, _k.n_params(self.kind, self.params())))
         _k.slotine_li_regressor(self.kind, _vec(q, self.n, "q"), qd, qd, _vec(qdd, self.n, "qdd"), Y)
         return Y
 
