@@ -230,3 +230,30 @@ def test_figures_and_animations_for_any_joint_count(tmp_path):
         gif = animate_arm(r, tmp_path / name, frames=3, dpi=30)
         with Image.open(gif) as im:
             assert im.n_frames == 3
+
+
+def test_open_loop_torque_is_a_sum_of_sines_or_constant_per_joint():
+    s = na.preset("ur5e-track", controller="open_loop", overrides={
+        **NO_DZ, "simulation.horizon": 0.05, "actuator.chain": [],
+        "controller.offset": [1.0, -2.0, 0.5, 0.0, 0.1, 0.0], "controller.amplitude": [0.0, 1.0, 0.0, 2.0, 0.0, 0.3],
+        "controller.omega": [1.0, 3.0, 1.0, 7.0, 1.0, 2.0],
+        "controller.harmonics": [{"amplitude": [0.0, 0.5, 0.0, 0.0, 0.0, 0.2], "omega": [0.0, 11.0, 0.0, 0.0, 0.0, 5.0],
+                                  "phase": [0.0, 0.3, 0.0, 0.0, 0.0, -1.0]}]})
+    res = na.simulate(s)
+    t = res.t[:, None]
+    want = (np.array([1.0, -2.0, 0.5, 0.0, 0.1, 0.0])
+            + np.array([0.0, 1.0, 0.0, 2.0, 0.0, 0.3]) * np.sin(np.array([1.0, 3.0, 1.0, 7.0, 1.0, 2.0]) * t)
+            + np.array([0.0, 0.5, 0.0, 0.0, 0.0, 0.2]) * np.sin(np.array([0.0, 11.0, 0.0, 0.0, 0.0, 5.0]) * t
+                                                               + np.array([0.0, 0.3, 0.0, 0.0, 0.0, -1.0])))
+    np.testing.assert_allclose(res.tau, want, atol=1e-13)
+    np.testing.assert_array_equal(res.tau_in, res.tau)  # no deadzone, no chain
+    with pytest.raises(ScenarioError, match=r"controller.harmonics.0.amplitude .* must have 6 entries"):
+        s.with_overrides({"controller.harmonics": [{"amplitude": [1.0], "omega": [1.0] * 6}]})
+
+
+def test_constant_per_joint_widths_with_a_joint_switched_off():
+    res = na.simulate(na.preset("thesis-2link", controller="pid", overrides={
+        "simulation.horizon": 0.01, "actuator.deadzone.kind": "constant", "actuator.deadzone.d_plus": [0.3, 0.2],
+        "actuator.deadzone.d_minus": [-0.1, -0.25], "actuator.deadzone.joints": [False, True]}))
+    np.testing.assert_array_equal(res.d_plus, np.broadcast_to([0.0, 0.2], res.d_plus.shape))
+    np.testing.assert_array_equal(res.d_minus, np.broadcast_to([0.0, -0.25], res.d_minus.shape))

@@ -196,7 +196,7 @@ class Composite(_Controller):
     def pack(self, n, seed, q0, qd0, plant_kind):
         from ._kernels import plants
 
-        p = plants.n_params(plant_kind, np.zeros(0))
+        p = plants.n_params(plant_kind)
         th = np.zeros(p) if self.theta_hat0 is None else _matrix(self.theta_hat0, (p,), "theta_hat0")
         G = np.zeros((n, p))
         R = np.zeros((n, p))

@@ -61,7 +61,7 @@ def n_states(ckind, plant_kind, pp, cp):
         L = int(cp[1])
         return (L + 1) * n + (1 + 5 * n) * L
     if ckind == COMPOSITE:
-        p = plants.n_params(plant_kind, pp)
+        p = plants.n_params(plant_kind)
         return p + n * p + n
     return 0
 
@@ -70,7 +70,7 @@ def n_states(ckind, plant_kind, pp, cp):
 def work_size(ckind, plant_kind, pp, cp):
     """Length of the laws' flat scratch ``work``."""
     n = plants.n_joints(plant_kind, pp)
-    p = plants.n_params(plant_kind, pp)
+    p = plants.n_params(plant_kind)
     L = int(cp[1]) if ckind == SLNN or ckind == MLNN else 0
     # an upper bound: the composite law's Y, G, R (3 n p) and ε (n), the neural input
     # (1 + 5n), the MLNN's vectors (4 L + 2) and the spectral norm's scratch (≤ 3 L² + 3 L)
@@ -118,7 +118,7 @@ def nn_input(sig, X, xo):
 
 
 @njit(cache=True, _nrt=False, inline='always')
-def regressor_control(plant_kind, pp, sig, c2, s2, alpha, Y, yo):
+def regressor_control(plant_kind, sig, c2, s2, alpha, Y, yo):
     """The adaptive blocks' regressor Y(q, q̇, q_d, q̇_d) = −Y_SL(q, q̇, q̇_r, q̈_r) (5.5),
     row-major (n × p) into Y[yo:yo + n p]; c2, s2 = cos, sin of the measured q₂.
 
@@ -130,7 +130,7 @@ def regressor_control(plant_kind, pp, sig, c2, s2, alpha, Y, yo):
         plant_kind, c2, s2, sig[QD_M, 0], sig[QD_M, j2],
         sig[QD_DES, 0] - alpha * sig[E, 0], sig[QD_DES, j2] - alpha * sig[E, j2],
         sig[QDD_DES, 0] - alpha * sig[E_DOT, 0], sig[QDD_DES, j2] - alpha * sig[E_DOT, j2], Y, yo)
-    for i in range(n * plants.n_params(plant_kind, pp)):
+    for i in range(n * plants.n_params(plant_kind)):
         Y[yo + i] = -Y[yo + i]
 
 
@@ -138,7 +138,7 @@ def regressor_control(plant_kind, pp, sig, c2, s2, alpha, Y, yo):
 def f_rigid(plant_kind, pp, sig, Y, yo):
     """f_rigid = Y θ with the true θ (dz = 0) from the regressor at Y[yo:], into sig[F_TRUE]."""
     n = sig.shape[1]
-    p = plants.n_params(plant_kind, pp)
+    p = plants.n_params(plant_kind)
     for i in range(n):
         fr = 0.0
         for k in range(p - n):
@@ -212,7 +212,7 @@ def law_adaptive(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record
         dxv[dxo + 1] = Gamma * y1 * r - Gamma * ell * xv[xo + 1]
         return True
     # τ = −Y θ̂ − k r, θ̂̇ = Γ Yᵀ r − Γ ℓ θ̂  (5.6), (5.7), AdaptiveController block
-    regressor_control(plant_kind, pp, sig, c2, s2, alpha, work, 0)
+    regressor_control(plant_kind, sig, c2, s2, alpha, work, 0)
     if record:
         f_rigid(plant_kind, pp, sig, work, 0)
     for i in range(2):
@@ -242,13 +242,13 @@ def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, recor
     ell = leakage(int(cp[4]), cp[3], sig)
     pF = cp[5]
     Gamma_p = cp[6]
-    p = plants.n_params(plant_kind, pp)
+    p = plants.n_params(plant_kind)
     # work: Y (n p), G (n p), R (n p), ε (n), as (n, p) row-major blocks
     Y0 = 0
     G0 = n * p
     R0 = 2 * n * p
     e0 = 3 * n * p
-    regressor_control(plant_kind, pp, sig, c2, s2, alpha, work, Y0)
+    regressor_control(plant_kind, sig, c2, s2, alpha, work, Y0)
     # G, R at the measured (q, q̇): views are fine here (not a hot law)
     G = work[G0:G0 + n * p].reshape((n, p))
     Rr = work[R0:R0 + n * p].reshape((n, p))
@@ -290,9 +290,9 @@ def nn_prologue(plant_kind, pp, cp, sig, c2, s2, work, record):
     nin = 1 + 5 * n
     nn_input(sig, work, 0)
     if record:
-        regressor_control(plant_kind, pp, sig, c2, s2, cp[0], work, nin)
+        regressor_control(plant_kind, sig, c2, s2, cp[0], work, nin)
         f_rigid(plant_kind, pp, sig, work, nin)
-    return nin + n * plants.n_params(plant_kind, pp)
+    return nin + n * plants.n_params(plant_kind)
 
 
 @njit(cache=True, _nrt=False)

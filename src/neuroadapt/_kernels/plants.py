@@ -44,10 +44,9 @@ def n_joints(kind, pp):
 
 
 @njit(cache=True, _nrt=False)
-def n_params(kind, pp):
-    """Length of the plant's parameter vector θ (the chain's: 13 n, see :mod:`.chain`)."""
-    if kind == CHAIN:
-        return chain.n_theta(pp)
+def n_params(kind):
+    """Length of θ of the closed forms' regressors (3 one link, 7 two links); a chain's θ
+    has :func:`.chain.n_theta` entries."""
     return 3 if kind == ONE_LINK else 7
 
 

@@ -61,7 +61,7 @@ class _Plant:
     def regressor(self, q, qd, qdd) -> np.ndarray:
         """Regressor Y(q, q̇, q̈) (2.11) with ``Y @ theta == M q̈ + C q̇ + F_v q̇ + dz``."""
         qd = _vec(qd, self.n, "qd")
-        Y = np.zeros((self.n, _k.n_params(self.kind, self.params())))
+        Y = np.zeros((self.n, _k.n_params(self.kind)))
         _k.slotine_li_regressor(self.kind, _vec(q, self.n, "q"), qd, qd, _vec(qdd, self.n, "qdd"), Y)
         return Y
 
