@@ -53,6 +53,15 @@ link's θ_i = [m, h_x, h_y, h_z, Ī_xx, Ī_xy, Ī_xz, Ī_yy, Ī_yz, Ī_zz], whic
 regressor column by column.
 
 θ (length 13 n): the 10 n link parameters, then f_v (n), f_c (n), armature (n).
+
+Kernels: :func:`rnea`, :func:`bias`, :func:`mass_matrix` (CRBA), :func:`forward_dynamics`
+(CRBA + Cholesky; :func:`forward_dynamics_aba` is the articulated-body algorithm, measured
+against it and ≈ 3× slower at n = 7, kept as an independent check), :func:`regressor`
+(two-velocity), :func:`filter_regressors` (G θ = M q̇ and R θ = −Cᵀ q̇ + g + F for filtered
+laws), :func:`forward_kinematics`, :func:`link_frames`;
+sizes :func:`n_joints`, :func:`n_theta`, :func:`work_size`; :func:`theta` (Python) reads θ.  The chain must be serial
+(parent of joint i is i − 1, as :func:`neuroadapt.models.load` guarantees): the regressors
+carry joint axes outward over i + 1 … n − 1.
 """
 
 from __future__ import annotations
@@ -94,7 +103,22 @@ def n_theta(pp):
 def work_size(pp):
     """Length of the work array ``ws`` every kernel of this module needs."""
     n = int(pp[0])
-    return (WL + 60) * n + n * n + 2 * n
+    return (WL + 120) * n + n * n + 2 * n + 72
+
+
+def theta(pp) -> np.ndarray:
+    """θ (13 n) of a packed model, in the order of :func:`regressor`'s columns (plain
+    Python; the same as :attr:`neuroadapt.models.Chain.theta`)."""
+    n = int(pp[0])
+    th = np.zeros(13 * n)
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        th[10 * i] = pp[b + 17]
+        th[10 * i + 1:10 * i + 10] = pp[b + 34:b + 43]
+        th[10 * n + i] = pp[b + 30]
+        th[11 * n + i] = pp[b + 31]
+        th[12 * n + i] = pp[b + 33]
+    return th
 
 
 # ---------------------------------------------------------------- 3-vectors as tuples
@@ -310,7 +334,8 @@ def _forward_pass(pp, q, qd, qdr, qdd, gscale, two, ws):
         u = _get3(pp, b + 2)
         rev = int(pp[b + 1]) == REVOLUTE
         if not two:
-            # a = X a_λ + S q̈ + v × S q̇ (v × S q̇ is (ω × u q̇, v × u q̇) revolute, (0, ω × u q̇) prismatic)
+            # a = X a_λ + S q̈ + v × S q̇, where v × S q̇ is (ω × u q̇, v × u q̇) for a revolute
+            # joint and (0, ω × u q̇) for a prismatic one
             su = _scale(qd[i], u)
             if rev:
                 aa = _add(aa, _add(_scale(qdd[i], u), _cross(om, su)))
@@ -380,24 +405,23 @@ def rnea(pp, q, qd, qdd, ws, out):
 def _zero_tail(pp, ws):
     """Zero the last n entries of ws (the q̈ = 0 of the bias); callers slice them."""
     n = int(pp[0])
-    for i in range((WL + 60) * n + n * n + n, (WL + 60) * n + n * n + 2 * n):
+    for i in range((WL + 120) * n + n * n + n, (WL + 120) * n + n * n + 2 * n):
         ws[i] = 0.0
+
+
+@njit(cache=True, _nrt=False)
+def _bias_parts(pp, q, qd, gscale, fric, ws, out):
+    """out = C(q, q̇) q̇ + gscale·g(q) [+ F(q̇) if fric]: the RNEA at q̈ = 0 (the Python
+    layer's rigid-body bias and gravity torque switch the parts)."""
+    _zero_tail(pp, ws)
+    n = int(pp[0])
+    _newton_euler(pp, q, qd, ws[(WL + 120) * n + n * n + n:], gscale, fric, ws, out)
 
 
 @njit(cache=True, _nrt=False)
 def bias(pp, q, qd, ws, out):
     """Bias b(q, q̇) = C(q, q̇) q̇ + g(q) + F(q̇): the RNEA at q̈ = 0."""
-    _zero_tail(pp, ws)
-    n = int(pp[0])
-    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], 1.0, True, ws, out)
-
-
-@njit(cache=True, _nrt=False)
-def _bias_parts(pp, q, qd, gscale, fric, ws, out):
-    """C q̇ scaled parts of the bias (gravity and friction switched), for the Python layer."""
-    _zero_tail(pp, ws)
-    n = int(pp[0])
-    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], gscale, fric, ws, out)
+    _bias_parts(pp, q, qd, 1.0, True, ws, out)
 
 
 @njit(cache=True, _nrt=False)
@@ -465,7 +489,7 @@ def _crba(pp, q, ws, M, ld, have_transforms):
 def mass_matrix(pp, q, ws, M):
     """Joint-space inertia matrix M(q) (n, n), armature included, by CRBA."""
     n = int(pp[0])
-    off = (WL + 60) * n
+    off = (WL + 120) * n
     Mf = ws[off:off + n * n]
     _crba(pp, q, ws, Mf, n, False)
     for i in range(n):
@@ -477,10 +501,10 @@ def mass_matrix(pp, q, ws, M):
 def forward_dynamics(pp, q, qd, tau, ws, qdd):
     """q̈ = M(q)⁻¹ (τ − b(q, q̇)): CRBA, the bias by RNEA, an in-place Cholesky solve."""
     n = int(pp[0])
-    off = (WL + 60) * n
+    off = (WL + 120) * n
     L = ws[off:off + n * n]
     _zero_tail(pp, ws)
-    _newton_euler(pp, q, qd, ws[(WL + 60) * n + n * n + n:], 1.0, True, ws, qdd)
+    _newton_euler(pp, q, qd, ws[(WL + 120) * n + n * n + n:], 1.0, True, ws, qdd)
     for i in range(n):
         qdd[i] = tau[i] - qdd[i]
     _crba(pp, q, ws, L, n, True)
@@ -509,6 +533,135 @@ def forward_dynamics(pp, q, qd, tau, ws, qdd):
 
 
 @njit(cache=True, _nrt=False)
+def forward_dynamics_aba(pp, q, qd, tau, ws, qdd):
+    """q̈ by the articulated-body algorithm (Featherstone, Table 7.1); the same result as
+    :func:`forward_dynamics`, kept to measure one against the other (see
+    docs/performance.md).  Articulated inertias as explicit 6 × 6 matrices."""
+    n = int(pp[0])
+    _zero_tail(pp, ws)
+    # velocities v, transforms; the accelerations written here are not used
+    _forward_pass(pp, q, qd, qd, ws[(WL + 120) * n + n * n + n:], 0.0, False, ws)
+    S0 = WL * n  # per link at S0 + 120 i: IA (36), pA (6), U (6), D, u, c (6)
+    X = (WL + 120) * n + n * n + 2 * n  # 6 × 6 motion transform, then 6 × 6 product
+    T = X + 36
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        c = S0 + 120 * i
+        m = pp[b + 17]
+        h = _get3(pp, b + 34)
+        Ib = (pp[b + 37], pp[b + 38], pp[b + 39], pp[b + 40], pp[b + 41], pp[b + 42])
+        # IA = [[Ī, [h×]], [[h×]ᵀ, m 1]]
+        full = (Ib[0], Ib[1], Ib[2], Ib[1], Ib[3], Ib[4], Ib[2], Ib[4], Ib[5])
+        hx = (0.0, -h[2], h[1], h[2], 0.0, -h[0], -h[1], h[0], 0.0)
+        for r in range(3):
+            for k in range(3):
+                ws[c + 6 * r + k] = full[3 * r + k]
+                ws[c + 6 * r + 3 + k] = hx[3 * r + k]
+                ws[c + 6 * (3 + r) + k] = hx[3 * k + r]
+                ws[c + 6 * (3 + r) + 3 + k] = m if r == k else 0.0
+        om = _get3(ws, o + _V)
+        vl = _get3(ws, o + _V + 3)
+        nn, ff = _link_force1(Ib, m, h, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), om, vl)  # v ×* I v
+        _put3(ws, c + 36, nn)
+        _put3(ws, c + 39, ff)
+        u = _get3(pp, b + 2)
+        su = _scale(qd[i], u)
+        # c_i = v_i × S q̇_i (the velocity-product acceleration)
+        if int(pp[b + 1]) == REVOLUTE:
+            _put3(ws, c + 50, _cross(om, su))
+            _put3(ws, c + 53, _cross(vl, su))
+        else:
+            _put3(ws, c + 50, (0.0, 0.0, 0.0))
+            _put3(ws, c + 53, _cross(om, su))
+    for i in range(n - 1, -1, -1):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        c = S0 + 120 * i
+        u = _get3(pp, b + 2)
+        off = 0 if int(pp[b + 1]) == REVOLUTE else 3
+        # U = IA S (column(s) off … off+2 against u), D = Sᵀ U, u_i = τ − F − Sᵀ pA
+        for r in range(6):
+            ws[c + 42 + r] = (ws[c + 6 * r + off] * u[0] + ws[c + 6 * r + off + 1] * u[1]
+                              + ws[c + 6 * r + off + 2] * u[2])
+        D = ws[c + 42 + off] * u[0] + ws[c + 43 + off] * u[1] + ws[c + 44 + off] * u[2] + pp[b + 33]
+        ui = tau[i] - _friction_one(pp, i, qd[i]) - (ws[c + 36 + off] * u[0] + ws[c + 37 + off] * u[1]
+                                                      + ws[c + 38 + off] * u[2])
+        ws[c + 48] = D
+        ws[c + 49] = ui
+        par = int(pp[b])
+        if par < 0:
+            continue
+        # Ia = IA − U Uᵀ / D (in place), pa = pA + Ia c + U u / D
+        for r in range(6):
+            for k in range(6):
+                ws[c + 6 * r + k] -= ws[c + 42 + r] * ws[c + 42 + k] / D
+        for r in range(6):
+            acc = ws[c + 36 + r] + ws[c + 42 + r] * ui / D
+            for k in range(6):
+                acc += ws[c + 6 * r + k] * ws[c + 50 + k]
+            ws[T + r] = acc
+        # to the parent: pA_p += Xᵀ pa, IA_p += Xᵀ Ia X with X = [[E, 0], [−E [r×], E]]
+        cp = S0 + 120 * par
+        np_, fp = _force_out(ws, o, _get3(ws, T), _get3(ws, T + 3))
+        _put3(ws, cp + 36, _add(_get3(ws, cp + 36), np_))
+        _put3(ws, cp + 39, _add(_get3(ws, cp + 39), fp))
+        rr = _get3(ws, o + _R)
+        for r in range(6):
+            for k in range(6):
+                ws[X + 6 * r + k] = 0.0
+        for r in range(3):
+            for k in range(3):
+                e = ws[o + _E + 3 * r + k]
+                ws[X + 6 * r + k] = e
+                ws[X + 6 * (3 + r) + 3 + k] = e
+        # −E [r×]: row r of E times the columns of [r×]
+        rx = (0.0, -rr[2], rr[1], rr[2], 0.0, -rr[0], -rr[1], rr[0], 0.0)
+        for r in range(3):
+            for k in range(3):
+                acc = 0.0
+                for j in range(3):
+                    acc += ws[o + _E + 3 * r + j] * rx[3 * j + k]
+                ws[X + 6 * (3 + r) + k] = -acc
+        # T = Ia X, then IA_p += Xᵀ T
+        for r in range(6):
+            for k in range(6):
+                acc = 0.0
+                for j in range(6):
+                    acc += ws[c + 6 * r + j] * ws[X + 6 * j + k]
+                ws[T + 6 * r + k] = acc
+        for r in range(6):
+            for k in range(6):
+                acc = 0.0
+                for j in range(6):
+                    acc += ws[X + 6 * j + r] * ws[T + 6 * j + k]
+                ws[cp + 6 * r + k] += acc
+    g = _get3(pp, 3)
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        c = S0 + 120 * i
+        par = int(pp[b])
+        if par < 0:
+            aa, al = _motion_in(ws, o, (0.0, 0.0, 0.0), _scale(-1.0, g))
+        else:
+            aa, al = _motion_in(ws, o, _get3(ws, par * WL + _A), _get3(ws, par * WL + _A + 3))
+        aa = _add(aa, _get3(ws, c + 50))
+        al = _add(al, _get3(ws, c + 53))
+        Ua = _get3(ws, c + 42)
+        Ul = _get3(ws, c + 45)
+        a_i = (ws[c + 49] - _dot(Ua, aa) - _dot(Ul, al)) / ws[c + 48]
+        qdd[i] = a_i
+        u = _get3(pp, b + 2)
+        if int(pp[b + 1]) == REVOLUTE:
+            aa = _add(aa, _scale(a_i, u))
+        else:
+            al = _add(al, _scale(a_i, u))
+        _put3(ws, o + _A, aa)
+        _put3(ws, o + _A + 3, al)
+
+
+@njit(cache=True, _nrt=False)
 def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
     """Slotine–Li regressor Y (n, 13 n): Y θ = M q̈ᵣ + C(q, q̇) q̇ᵣ + g + F_v q̇ + F_c(q̇) + a q̈ᵣ.
 
@@ -521,7 +674,7 @@ def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
     for i in range(n):
         for k in range(nt):
             Y[i, k] = 0.0
-    R = WL * n  # link i's force for each unit parameter k: (n, f) at R + 60 i + 6 k
+    R = WL * n  # link i's force for each unit parameter k: (n, f) at R + 60 i + 6 k (of 120 n)
     z3 = (0.0, 0.0, 0.0)
     z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for i in range(n):
@@ -565,6 +718,95 @@ def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
         w = pp[b + 32]
         Y[i, 11 * n + i] = np.tanh(qd[i] / w) if w > 0.0 else np.sign(qd[i])
         Y[i, 12 * n + i] = qdd_r[i]
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _inertia_times(I, m, h, xa, xl):
+    """I x for the spatial inertia (m, h, Ī) and a motion vector x = (xa, xl)."""
+    return _add(_sym(I, xa), _cross(h, xl)), _sub(_scale(m, xl), _cross(h, xa))
+
+
+@njit(cache=True, _nrt=False)
+def _unit_columns(ws, c, xa, xl):
+    """I_k x for the 10 unit parameters k of a link into ws[c + 6 k: c + 6 k + 6]."""
+    z3 = (0.0, 0.0, 0.0)
+    z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    _store(ws, c, _inertia_times(z6, 1.0, z3, xa, xl))
+    _store(ws, c + 6, _inertia_times(z6, 0.0, (1.0, 0.0, 0.0), xa, xl))
+    _store(ws, c + 12, _inertia_times(z6, 0.0, (0.0, 1.0, 0.0), xa, xl))
+    _store(ws, c + 18, _inertia_times(z6, 0.0, (0.0, 0.0, 1.0), xa, xl))
+    _store(ws, c + 24, _inertia_times((1.0, 0.0, 0.0, 0.0, 0.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 30, _inertia_times((0.0, 1.0, 0.0, 0.0, 0.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 36, _inertia_times((0.0, 0.0, 1.0, 0.0, 0.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 42, _inertia_times((0.0, 0.0, 0.0, 1.0, 0.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 48, _inertia_times((0.0, 0.0, 0.0, 0.0, 1.0, 0.0), 0.0, z3, xa, xl))
+    _store(ws, c + 54, _inertia_times((0.0, 0.0, 0.0, 0.0, 0.0, 1.0), 0.0, z3, xa, xl))
+
+
+@njit(cache=True, _nrt=False)
+def filter_regressors(pp, q, qd, ws, G, R):
+    """The two parts of the regressor that dynamic filtering (the composite law) needs
+    without q̈, both (n, 13 n) over the same θ as :func:`regressor`:
+
+    ``G θ = M(q) q̇`` (generalised momentum, armature included) and
+    ``R θ = −Cᵀ(q, q̇) q̇ + g(q) + F(q̇)``, so that ``d/dt(G θ) + R θ = τ``
+    (M q̈ = d/dt(M q̇) − Ṁ q̇ and Ṁ = C + Cᵀ).
+
+    Recursively: with H_j = Σ_{i≥j} X*_{j←i} I_i v_i the momentum of the links from j out,
+    (M q̇)_j = S_jᵀ H_j and (−Cᵀ q̇)_j = S_jᵀ (v_j ×* H_j) = −(v_j × S_j) · H_j; the gravity
+    part is S_jᵀ Σ_{i≥j} X*_{j←i} I_i a_g,i with a_g the base's (0, −g) carried outward.
+    As in :func:`regressor`, the motion vectors S_j and −(v_j × S_j) are carried outward.
+    """
+    n = int(pp[0])
+    # velocities and transforms (no acceleration needed: gscale 0, q̈ = 0 from the zero tail)
+    _zero_tail(pp, ws)
+    _forward_pass(pp, q, qd, qd, ws[(WL + 120) * n + n * n + n:], 0.0, False, ws)
+    nt = 13 * n
+    for i in range(n):
+        for k in range(nt):
+            G[i, k] = 0.0
+            R[i, k] = 0.0
+    C0 = WL * n  # momentum columns at C0 + 120 i + 6 k, gravity columns at + 60
+    g = _get3(pp, 3)
+    z3 = (0.0, 0.0, 0.0)
+    ga, gl = z3, z3
+    for i in range(n):
+        o = i * WL
+        if i == 0:
+            ga, gl = _motion_in(ws, o, z3, _scale(-1.0, g))
+        else:
+            ga, gl = _motion_in(ws, o, ga, gl)
+        c = C0 + 120 * i
+        _unit_columns(ws, c, _get3(ws, o + _V), _get3(ws, o + _V + 3))
+        _unit_columns(ws, c + 60, ga, gl)
+    for j in range(n):
+        bj = HEADER + j * STRIDE
+        u = _get3(pp, bj + 2)
+        om = _get3(ws, j * WL + _V)
+        vl = _get3(ws, j * WL + _V + 3)
+        if int(pp[bj + 1]) == REVOLUTE:
+            sa, sl = u, z3
+            ma, ml = _scale(-1.0, _cross(om, u)), _scale(-1.0, _cross(vl, u))
+        else:
+            sa, sl = z3, u
+            ma, ml = z3, _scale(-1.0, _cross(om, u))
+        for i in range(j, n):
+            if i > j:
+                sa, sl = _motion_in(ws, i * WL, sa, sl)
+                ma, ml = _motion_in(ws, i * WL, ma, ml)
+            c = C0 + 120 * i
+            for k in range(10):
+                na = _get3(ws, c + 6 * k)
+                nl = _get3(ws, c + 6 * k + 3)
+                G[j, 10 * i + k] = _dot(sa, na) + _dot(sl, nl)
+                R[j, 10 * i + k] = (_dot(ma, na) + _dot(ml, nl)
+                                    + _dot(sa, _get3(ws, c + 60 + 6 * k)) + _dot(sl, _get3(ws, c + 63 + 6 * k)))
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        R[i, 10 * n + i] = qd[i]
+        w = pp[b + 32]
+        R[i, 11 * n + i] = np.tanh(qd[i] / w) if w > 0.0 else np.sign(qd[i])
+        G[i, 12 * n + i] = qd[i]
 
 
 @njit(cache=True, _nrt=False)

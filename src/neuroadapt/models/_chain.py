@@ -51,7 +51,8 @@ class Chain:
         (0: unsmoothed sign), rotor inertia.
     gravity_acceleration : (3,) the gravity vector in base coordinates (m/s²).
     tip : (3,) the end point in the last link's frame (drawing only).
-    effort_limits, position_limits : (n,) and (n, 2), or None when the file has none.
+    effort_limits, position_limits : (n,) and (n, 2), or None when the file has none
+        (inf for a joint without a limit when others have one).
     """
 
     joint_names: tuple
@@ -210,6 +211,14 @@ class Chain:
         _k.regressor(self._pp, _vec(q, self.n, "q"), _vec(qd, self.n, "qd"), _vec(qd_r, self.n, "qd_r"),
                      _vec(qdd_r, self.n, "qdd_r"), self._ws(), Y)
         return Y
+
+    def filter_regressors(self, q, qd) -> tuple[np.ndarray, np.ndarray]:
+        """(G, R), each (n, 13 n): G θ = M(q) q̇ and R θ = −Cᵀ(q, q̇) q̇ + g(q) + F(q̇), so that
+        d/dt(G θ) + R θ = τ; what a filtered (composite) adaptive law needs without q̈."""
+        G = np.zeros((self.n, 13 * self.n))
+        R = np.zeros((self.n, 13 * self.n))
+        _k.filter_regressors(self._pp, _vec(q, self.n, "q"), _vec(qd, self.n, "qd"), self._ws(), G, R)
+        return G, R
 
     # ------------------------------------------------------------------ kinematics
     def forward_kinematics(self, q) -> np.ndarray:
