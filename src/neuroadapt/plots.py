@@ -146,7 +146,8 @@ def plot_result(result: "Result", fig: "Figure | None" = None) -> "Figure":
     _finish(ax["tracking"], "joint angle [rad]", f"Tracking — {label(result)}")
     _finish(ax["error"], "tracking error e [rad]", "Tracking error e = q − q_d")
     _finish(ax["filtered"], "filtered error r [rad/s]", "Filtered error r = ė + α e")
-    _finish(ax["torque"], "torque [N m]", "Controller τ, command u, joint torque τ_in")
+    _finish(ax["torque"], "torque [N m]", "Controller τ, command u, joint torque τ_in" if n <= 2
+            else "Controller τ, joint torque τ_in")
     _finish(ax["deadzone"], "deadzone width [N m]", "Deadzone widths (3.1)")
     if "estimate" in ax:
         for j in range(n):
