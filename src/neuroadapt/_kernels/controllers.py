@@ -47,9 +47,9 @@ DERIV_LOGISTIC = 1  # σ (1 − σ)
 
 
 @njit(cache=True)
-def n_states(ckind, plant_kind, cp):
+def n_states(ckind, plant_kind, pp, cp):
     """Number of controller states for this law."""
-    n = plants.n_joints(plant_kind)
+    n = plants.n_joints(plant_kind, pp)
     if ckind == PID:
         return n
     if ckind == ADAPTIVE:
@@ -67,9 +67,9 @@ def n_states(ckind, plant_kind, cp):
 
 
 @njit(cache=True)
-def work_size(ckind, plant_kind, cp):
+def work_size(ckind, plant_kind, pp, cp):
     """Length of the laws' flat scratch ``work``."""
-    n = plants.n_joints(plant_kind)
+    n = plants.n_joints(plant_kind, pp)
     p = plants.n_params(plant_kind)
     L = int(cp[1]) if ckind == SLNN or ckind == MLNN else 0
     # an upper bound: the composite law's Y, G, R (3 n p) and ε (n), the neural input
