@@ -339,6 +339,8 @@ def simulate(scenario: Scenario) -> Result:
         max_e          rad       max_k |e_j,k|, largest joint
         rms_tau        N m       RMS of the controller torque τ
         max_tau        N m       max_k |τ_j,k|
+        rms_tau_in     N m       RMS of the torque τ_in that reaches the joints
+        sat_fraction   fraction  of the steps with |u| above the limit (a saturation in the chain)
         int_tau2       N² m² s   ∫ ‖τ‖² dt
         tv_u           N m       Σ_k |u_k − u_{k−1}|, chattering of the command
         rms_est_error  N m       RMS of f̂ − f (controllers with an estimate)
