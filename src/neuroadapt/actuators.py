@@ -172,7 +172,8 @@ class Deadband(Config):
 class Delay(Config):
     """Input (transport) delay τ_d, a whole number of steps dt (``"delay"`` in the chain)."""
 
-    delay: PerJoint = Field(0.0, description="Delay τ_d ≥ 0 [s], a multiple of simulation.dt.")
+    delay: PerJoint = Field(0.0, description="Delay τ_d ≥ 0 [s], a multiple of simulation.dt, at most "
+                                             "simulation.horizon.")
 
 
 class SmoothDeadzone(Config):
@@ -207,8 +208,9 @@ def per_joint(value: PerJoint, n: int, path: str) -> np.ndarray:
     return a
 
 
-def check_chain(actuator, n: int, dt: float) -> None:
-    """Validate the chain: known, unique elements; per-joint shapes; signs; delays on the grid."""
+def check_chain(actuator, n: int, dt: float, horizon: float) -> None:
+    """Validate the chain: known, unique elements; per-joint shapes; signs; delays on the
+    grid and at most the horizon (the delay line holds τ_d / dt + 1 samples per joint)."""
     chain = list(actuator.chain)
     dup = sorted({c for c in chain if chain.count(c) > 1})
     if dup:
@@ -226,6 +228,9 @@ def check_chain(actuator, n: int, dt: float) -> None:
                 need = {"gt": "> 0", "ge": ">= 0", "lt": "< 0"}[rule]
                 raise ValueError(f"{path} = {getattr(cfg, f)} must be {need}")
             if name == "delay":
+                if np.any(a > horizon):
+                    raise ValueError(f"{path} = {getattr(cfg, f)} s must not exceed simulation.horizon = "
+                                     f"{horizon:g} s")
                 m = np.round(a / dt)
                 if np.any(np.abs(m * dt - a) > 1e-9 * np.maximum(a, dt)):
                     raise ValueError(f"{path} = {getattr(cfg, f)} s must be a whole number of steps "

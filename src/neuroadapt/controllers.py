@@ -48,6 +48,13 @@ def _matrix(value, shape: tuple[int, ...], name: str) -> np.ndarray:
     return a
 
 
+def _finite_width(name: str, a: float) -> None:
+    """U(−a, a) is drawn as −a + 2a·u: 2a must be a finite float (a < 8.98e307)."""
+    if not np.isfinite(2.0 * a):
+        raise ValueError(f"controller.{name} = {a:g}: the interval ±{name} is wider than the largest "
+                         f"float; need {name} <= {np.finfo(float).max / 2:.4g}")
+
+
 class _Controller(Config):
     alpha: PosFloat = Field(2.0, description="α of the filtered error r = ė + α e (5.2).")
     period: PosFloat | None = Field(
@@ -115,12 +122,25 @@ class StateFeedback(_Controller):
         return self
 
     def gain(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """K: the given one, or the gain that places ``poles`` as the eigenvalues of A − B K.
+
+        Raises ValueError naming ``controller.poles`` if they cannot be placed: with one
+        input a pole may appear once only, a complex pole needs its conjugate, and the
+        gain must come out finite.
+        """
         if self.poles is None:
             return np.array(self.K, dtype=float)
         from scipy.signal import place_poles
 
         p = np.array([complex(a, b) for a, b in self.poles])
-        return place_poles(A, B, p).gain_matrix.reshape(-1)
+        try:
+            K = place_poles(A, B, p).gain_matrix.reshape(-1)
+        except ValueError as err:  # scipy's own reason (repeated, not conjugate, not placeable)
+            raise ValueError(f"controller.poles = {self.poles} cannot be placed: {err} (give two distinct "
+                             "real poles [[a, 0], [b, 0]] or a conjugate pair [[a, w], [a, -w]])") from None
+        if not np.all(np.isfinite(K)):
+            raise ValueError(f"controller.poles = {self.poles} give a non-finite gain K = {K.tolist()}")
+        return K
 
     def pack(self, n, seed, q0, qd0, plant_kind, A=None, B=None):
         K = self.gain(A, B)
@@ -199,8 +219,14 @@ class SLNN(_Controller):
     Gamma_w: NonNegFloat = Field(10.0, description="Output-weight adaptation gain Γ_w.")
     sigma: NonNegFloat = Field(0.1, description="Leakage gain σ.")
     leakage: Leakage = Field("sigma_e", description="Leakage: none, sigma or sigma_e (σ‖e‖).")
-    V_scale: PosFloat = Field(0.3, description="Corrected variant: fixed V uniform in ±V_scale.")
+    V_scale: PosFloat = Field(0.3, description="Corrected variant: fixed V uniform in ±V_scale (the width "
+                                                "2 V_scale must be a finite float).")
     W_hat0: list[list[float]] | None = Field(None, description="Initial Ŵ(0), shape (L+1, n) (default 0).")
+
+    @model_validator(mode="after")
+    def _width(self):
+        _finite_width("V_scale", self.V_scale)
+        return self
 
     def pack(self, n, seed, q0, qd0, plant_kind):
         L = self.L
@@ -237,9 +263,15 @@ class MLNN(_Controller):
     v_bar: NonNegFloat = Field(2.0, description="Bound v̄ in the robust term (block: 2).")
     c_w: NonNegFloat = Field(5.0, description="Robust-term gain on (w̄ + ‖Ŵ‖)² r (block: 5).")
     w_bar: NonNegFloat = Field(3.0, description="Bound w̄ in the robust term (block: 3).")
-    V_init_scale: NonNegFloat = Field(0.1, description="V̂(0) uniform in ±V_init_scale from the seed.")
+    V_init_scale: NonNegFloat = Field(0.1, description="V̂(0) uniform in ±V_init_scale from the seed "
+                                                       "(the width 2 V_init_scale must be a finite float).")
     W_hat0: list[list[float]] | None = Field(None, description="Initial Ŵ(0), shape (L+1, n) (default 0).")
     V_hat0: list[list[float]] | None = Field(None, description="Initial V̂(0), shape (1+5n, L) (default random).")
+
+    @model_validator(mode="after")
+    def _width(self):
+        _finite_width("V_init_scale", self.V_init_scale)
+        return self
 
     def pack(self, n, seed, q0, qd0, plant_kind):
         L = self.L

@@ -57,3 +57,22 @@ class SimulationDiverged(RuntimeError):
         super().__init__(
             f"simulation diverged at t = {self.t:.6g} s: state entries non-finite or beyond "
             f"|x| <= {bound:g}: {shown}; q = {q}")
+
+
+class SolverFailed(SimulationDiverged):
+    """scipy's ``solve_ivp`` stopped before the horizon for a reason of its own (e.g. a
+    step size below the spacing of floats) while the recorded state was still finite.
+
+    Not a divergence of the closed loop, but the run did not finish either: it is handled
+    as one (exit code 3, a "diverged" row in a batch) and its message is the solver's.
+    """
+
+    def __init__(self, method: str, t: float, state: dict[str, np.ndarray], reason: str):
+        RuntimeError.__init__(
+            self, f"solve_ivp ({method}) gave up at t = {float(t):.6g} s, before the horizon: {reason} "
+                  "(loosen simulation.rtol / simulation.atol, or choose another simulation.ivp_method "
+                  "or simulation.method = 'rk4')")
+        self.t = float(t)
+        self.state = state
+        self.bound = float("nan")
+        self.reason = reason

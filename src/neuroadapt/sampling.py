@@ -21,6 +21,7 @@ sample index (the first grid parameter varies slowest).
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import numpy as np
@@ -46,6 +47,9 @@ class Uniform(_Param):
     def _check(self):
         if not self.low <= self.high:
             raise ValueError(f"uniform needs low <= high, got low = {self.low}, high = {self.high}")
+        if not np.isfinite(self.high - self.low):  # the draw is low + (high − low)·u
+            raise ValueError(f"uniform over [{self.low:g}, {self.high:g}]: the width high - low is beyond "
+                             f"the largest float ({np.finfo(float).max:.4g}); narrow the range")
         return self
 
     def draw(self, rng, size):
@@ -76,15 +80,21 @@ class LogUniform(_Param):
         return np.exp(rng.uniform(np.log(self.low), np.log(self.high), size))
 
 
+_INT64 = np.iinfo(np.int64)
+
+
 class Integers(_Param):
     kind: Literal["integers"] = "integers"
-    low: int = Field(description="Smallest value (included).")
-    high: int = Field(description="Largest value (included).")
+    low: int = Field(ge=_INT64.min, le=_INT64.max, description="Smallest value (included), a 64-bit integer.")
+    high: int = Field(ge=_INT64.min, le=_INT64.max, description="Largest value (included), a 64-bit integer.")
 
     @model_validator(mode="after")
     def _check(self):
         if not self.low <= self.high:
             raise ValueError(f"integers needs low <= high, got low = {self.low}, high = {self.high}")
+        if self.high - self.low > _INT64.max:
+            raise ValueError(f"integers over [{self.low}, {self.high}]: high - low must fit a 64-bit "
+                             f"integer (at most {_INT64.max})")
         return self
 
     def draw(self, rng, size):
@@ -149,8 +159,18 @@ def _vector_len(base: Scenario, path: str, current: Any) -> int | None:
     return None
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _is_numeric(v: Any) -> bool:
+    """A number or a non-empty list of numbers (what ``mode = "scale"`` can multiply)."""
+    return _is_number(v) or (isinstance(v, list) and bool(v) and all(_is_number(x) for x in v))
+
+
 def check(base: Scenario, params: list[Param]) -> None:
-    """Reject unknown or repeated field paths and scaling of fields without a base value."""
+    """Reject unknown or repeated field paths, and scaling of fields without a numeric
+    base value or by values that are not numbers."""
     data = base.to_dict()
     seen: set[str] = set()
     for p in params:
@@ -160,14 +180,26 @@ def check(base: Scenario, params: list[Param]) -> None:
         if not _field_exists(base, p.path):
             raise ScenarioError(f"parameter path {p.path!r} is not a field of the scenario "
                                 f"(e.g. actuator.deadzone.d_plus, plant.p1, simulation.q0)")
-        if p.mode == "scale" and _get(data, p.path) is None:
+        if p.mode != "scale":
+            continue
+        current = _get(data, p.path)
+        if current is None:
             raise ScenarioError(f"parameter {p.path!r}: mode 'scale' needs a base value, and the base "
                                 "scenario leaves this field at its default (None); use mode 'absolute'")
+        if not _is_numeric(current):
+            shown = repr(current) if len(repr(current)) <= 60 else repr(current)[:57] + "..."
+            raise ScenarioError(f"parameter {p.path!r}: mode 'scale' multiplies the base value, which is "
+                                f"{shown}, not a number or a list of numbers; use mode 'absolute'")
+        for v in getattr(p, "values", ()):
+            n = len(current) if isinstance(current, list) else None
+            if not (_is_number(v) or (n is not None and isinstance(v, list) and len(v) == n and _is_numeric(v))):
+                raise ScenarioError(f"parameter {p.path!r}: mode 'scale' multiplies by each of values, and "
+                                    f"{v!r} is not a number" + (f" or a list of {n} numbers" if n else ""))
 
 
 def n_grid(params: list[Param]) -> int:
     """Number of grid points (product of grid sizes; 1 without grid parameters)."""
-    return int(np.prod([len(p.values) for p in params if isinstance(p, Grid)] or [1]))
+    return math.prod(len(p.values) for p in params if isinstance(p, Grid))
 
 
 def overrides(base: Scenario, params: list[Param], seed: int, index: int) -> dict[str, Any]:
@@ -176,7 +208,7 @@ def overrides(base: Scenario, params: list[Param], seed: int, index: int) -> dic
     data = base.to_dict()
     sizes = [len(p.values) for p in params if isinstance(p, Grid)]
     # mixed radix, first grid parameter slowest; the grid repeats every n_grid samples
-    combo = np.unravel_index(index % n_grid(params), sizes) if sizes else ()
+    combo = _digits(index % n_grid(params), sizes)
     out: dict[str, Any] = {}
     gi = 0
     for p in params:
@@ -200,6 +232,16 @@ def overrides(base: Scenario, params: list[Param], seed: int, index: int) -> dic
             v = [v] * n_vec
         out[p.path] = v
     return out
+
+
+def _digits(k: int, sizes: list[int]) -> list[int]:
+    """``k`` in mixed radix ``sizes``, the last digit fastest (numpy's ``unravel_index``
+    in C order, on Python integers: no int64 overflow for a large grid)."""
+    out = []
+    for size in reversed(sizes):
+        k, d = divmod(k, size)
+        out.append(d)
+    return out[::-1]
 
 
 def sample(base: Scenario, params: list[Param], seed: int, index: int) -> Scenario:

@@ -9,6 +9,10 @@ from __future__ import annotations
 
 import copy
 import math
+import os
+import re
+import stat
+import sys
 import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -27,6 +31,15 @@ from .errors import ScenarioError
 
 PosFloat = Annotated[float, Field(gt=0)]
 
+#: Largest scenario, sweep or tune file read [bytes] (real files are a few kB).
+MAX_FILE_BYTES = 4 * 2**20
+#: Deepest nesting of tables and arrays in such a document (the schemas need 5).
+MAX_DEPTH = 32
+#: Most steps horizon / dt of one run.
+MAX_STEPS = 50_000_000
+#: Most constant segments of a random deadzone profile over the horizon.
+MAX_SEGMENTS = 1_000_000
+
 
 class Plant(Config):
     """The manipulator.  Two links: (2.9) with the PLANT block's values; one link: (2.7)."""
@@ -42,8 +55,10 @@ class Plant(Config):
 
     @model_validator(mode="after")
     def _positive_mass(self):
-        # det M(q) = p1 p3 − p3² − p2² cos² q2 must stay > 0 for every q2 (Property 2.1)
-        if self.kind == "two_link" and not self.p1 * self.p3 - self.p3 ** 2 - self.p2 ** 2 > 0:
+        # det M(q) = p1 p3 − p3² − p2² cos² q2 must stay > 0 for every q2 (Property 2.1),
+        # written p3 (p1 − p3) > p2 p2: products overflow to inf (never an exception) and
+        # the comparison stays right unless both sides overflow (then it refuses)
+        if self.kind == "two_link" and not self.p3 * (self.p1 - self.p3) > self.p2 * self.p2:
             raise ValueError(f"p1 = {self.p1:g}, p2 = {self.p2:g}, p3 = {self.p3:g} give a mass matrix that "
                              "is not positive definite for every q2; need p1 p3 > p3² + p2²")
         return self
@@ -85,7 +100,8 @@ class Deadzone(Config):
     d_minus_amplitude: float = Field(-0.04, description="Sinusoidal: amplitude of d⁻ [N m].")
     d_minus_omega: float = Field(0.7, ge=0, description="Sinusoidal: angular frequency of d⁻ [rad/s].")
     d_minus_phase: float = Field(0.0, description="Sinusoidal: phase of d⁻ [rad].")
-    segment: PosFloat = Field(1.0, description="Random: duration of each constant segment [s].")
+    segment: PosFloat = Field(1.0, description="Random: duration of each constant segment [s]; at most "
+                                                "1 000 000 segments over simulation.horizon.")
     d_plus_range: list[float] = Field([0.3, 0.4], description="Random: d⁺ uniform in [lo, hi] [N m].")
     d_minus_range: list[float] = Field([-0.18, -0.1], description="Random: d⁻ uniform in [lo, hi] [N m].")
     seed: int = Field(0, ge=0, description="Random: seed of the width sequence.")
@@ -230,11 +246,13 @@ class Simulation(Config):
     def _grid(self):
         if self.dt > self.horizon:
             raise ValueError(f"dt = {self.dt:g} must not exceed horizon = {self.horizon:g}")
-        n = round(self.horizon / self.dt)
+        steps = self.horizon / self.dt  # inf if it overflows (dt = 5e-324)
+        if not steps <= MAX_STEPS:
+            raise ValueError(f"horizon / dt = {self.horizon:g} / {self.dt:g} = {steps:.4g} steps; at most "
+                             f"{MAX_STEPS:_} are allowed".replace("_", " "))
+        n = round(steps)
         if abs(n * self.dt - self.horizon) > 1e-9 * self.horizon:
             raise ValueError(f"horizon = {self.horizon:g} must be a whole number of steps dt = {self.dt:g}")
-        if n > 50_000_000:
-            raise ValueError(f"horizon / dt = {n} steps; at most 50 000 000 are allowed")
         return self
 
     @property
@@ -288,20 +306,31 @@ class Scenario(Config):
             v = getattr(c, name, None)
             if v is not None and np.shape(np.asarray(v, dtype=object)) != shape:
                 raise ValueError(f"controller.{name} must have shape {shape}, got {np.shape(np.asarray(v, dtype=object))}")
+        if c.kind == "state_feedback":
+            c.gain(*self.plant.model().state_space())  # the poles must be placeable on this plant
         return self
 
     @model_validator(mode="after")
     def _hardware(self):
-        # actuator chain, sampled-data period and sensors against the fine grid dt
-        dt = self.simulation.dt
-        _act.check_chain(self.actuator, self.plant.n, dt)
+        # actuator chain, sampled-data period and sensors against the fine grid dt; every
+        # buffer they need (delay lines, random widths, noise) is bounded by the horizon
+        dt, horizon = self.simulation.dt, self.simulation.horizon
+        dz = self.actuator.deadzone
+        if dz.kind == "random" and not horizon / dz.segment <= MAX_SEGMENTS:
+            raise ValueError(f"actuator.deadzone.segment = {dz.segment:g} s gives simulation.horizon / segment = "
+                             f"{horizon / dz.segment:.4g} segments; at most {MAX_SEGMENTS:_} are allowed "
+                             f"(segment >= {horizon / MAX_SEGMENTS:g} s)".replace("_", " "))
+        _act.check_chain(self.actuator, self.plant.n, dt, horizon)
         period = self.controller.period
         if period is not None:
+            if period > horizon:
+                raise ValueError(f"controller.period = {period:g} s must not exceed simulation.horizon = "
+                                 f"{horizon:g} s")
             m = round(period / dt)
             if m < 1 or abs(m * dt - period) > 1e-9 * period:
                 raise ValueError(f"controller.period = {period:g} s must be a whole number (>= 1) of "
                                  f"steps simulation.dt = {dt:g} s")
-        _sens.check(self.sensors, period, self.plant.n)
+        _sens.check(self.sensors, period, self.plant.n, horizon)
         stateful = [c for c in self.actuator.chain if c in _act.STATEFUL]
         if self.simulation.method != "rk4" and (stateful or period is not None):
             what = f"actuator.chain elements {stateful}" if stateful else "controller.period"
@@ -321,6 +350,9 @@ class Scenario(Config):
 
     @classmethod
     def from_dict(cls, data: dict) -> "Scenario":
+        problem = nesting_problem(data)
+        if problem:
+            raise ScenarioError(f"invalid scenario: {problem}")
         try:
             return cls.model_validate(data)
         except ValidationError as err:
@@ -345,18 +377,83 @@ class Scenario(Config):
 
 def read_toml(path: str | Path, what: str, error: type[ScenarioError] = ScenarioError) -> dict:
     """The TOML file ``path`` as a dict; an unreadable or invalid file raises ``error``
-    with a message that starts with ``what`` (e.g. "sweep file") and the path."""
+    with a message that starts with ``what`` (e.g. "sweep file") and the path.
+
+    Only a regular file of at most :data:`MAX_FILE_BYTES` is read (a folder, a device
+    such as ``/dev/zero`` or a FIFO is refused without blocking), and its tables and
+    arrays may nest at most :data:`MAX_DEPTH` deep.
+    """
     path = Path(path)
     try:
-        return tomllib.loads(path.read_bytes().decode("utf-8"))
+        # O_NONBLOCK: opening a FIFO returns at once instead of waiting for a writer
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except FileNotFoundError:
         raise error(f"{what} {str(path)!r} does not exist") from None
-    except UnicodeDecodeError:
-        raise error(f"{what} {path}: not a UTF-8 text (TOML) file") from None
     except OSError as err:
         raise error(f"{what} {path}: cannot read: {err.strerror}") from None
+    with os.fdopen(fd, "rb") as f:
+        mode = os.fstat(f.fileno()).st_mode
+        if not stat.S_ISREG(mode):
+            kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a device, pipe or socket)"
+            raise error(f"{what} {path}: is {kind}; give a TOML file")
+        try:
+            raw = f.read(MAX_FILE_BYTES + 1)
+        except OSError as err:
+            raise error(f"{what} {path}: cannot read: {err.strerror}") from None
+    if len(raw) > MAX_FILE_BYTES:
+        raise error(f"{what} {path}: larger than {MAX_FILE_BYTES // 2**20} MiB; not a scenario, sweep or tune file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise error(f"{what} {path}: not a UTF-8 text (TOML) file") from None
+    try:
+        data = parse_toml(text)
+    except ValueError as err:
+        raise error(f"{what} {path}: {err}") from None
+    problem = nesting_problem(data)
+    if problem:
+        raise error(f"{what} {path}: {problem}")
+    return data
+
+
+def parse_toml(text: str) -> dict:
+    """``tomllib.loads`` with its failures as ValueError messages a user can act on: not
+    TOML, nested too deeply for the parser, an integer of more digits than Python converts."""
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
-        raise error(f"{what} {path}: not valid TOML: {err}") from None
+        raise ValueError(f"not valid TOML: {err}") from None
+    except RecursionError:
+        raise ValueError(f"arrays or inline tables nested too deeply for the TOML reader (at most "
+                         f"{MAX_DEPTH} levels are allowed)") from None
+    except ValueError as err:  # int() refuses more than sys.get_int_max_str_digits() digits
+        m = re.search(r"[0-9][0-9_]{%d,}" % (sys.get_int_max_str_digits() - 1), text)
+        if m is None:
+            raise ValueError(f"not valid TOML: {err}") from None
+        line = text.count("\n", 0, m.start()) + 1
+        start = text.rfind("\n", 0, m.start()) + 1
+        head = text[start:m.start()].strip()
+        raise ValueError(f"line {line}: {head[:60]!r} is followed by an integer of {len(m.group())} digits; "
+                         f"at most {sys.get_int_max_str_digits()} digits are allowed") from None
+
+
+def nesting_problem(value: Any, limit: int = MAX_DEPTH) -> str | None:
+    """Why ``value`` (dicts and lists) nests too deeply, naming where; None if it does not.
+
+    Walks iteratively: a document nested thousands deep must not exhaust Python's stack.
+    """
+    stack = [(value, 0, "")]
+    while stack:
+        node, depth, where = stack.pop()
+        if isinstance(node, (dict, list)):
+            if depth >= limit:
+                shown = where if len(where) <= 60 else where[:57] + "..."
+                return (f"tables and arrays nested more than {limit} levels deep (at {shown!r}); "
+                        "the scenario, sweep and tune formats need a few")
+            items = node.items() if isinstance(node, dict) else enumerate(node)
+            for k, v in items:
+                stack.append((v, depth + 1, f"{where}.{k}" if where else str(k)))
+    return None
 
 
 def _matrix_shapes(c, n: int) -> dict[str, tuple[int, ...]]:

@@ -33,14 +33,15 @@ class Sensors(Config):
     noise_q: PerJoint = Field(0.0, description="Std of additive Gaussian noise on q [rad], per sample.")
     noise_qd: PerJoint = Field(0.0, description="Std of additive Gaussian noise on q̇ [rad/s], per sample "
                                                 "(velocity = 'measured' only).")
-    counts_per_rev: Annotated[int, Field(ge=2)] | None = Field(
-        None, description="Encoder resolution [counts/rev]; quantises q (default: none).")
+    counts_per_rev: Annotated[int, Field(ge=2, le=2**32)] | None = Field(
+        None, description="Encoder resolution [counts/rev], at most 2³²; quantises q (default: none).")
     velocity: Literal["measured", "difference"] = Field(
         "measured", description="q̇ as measured (plus noise) or the backward difference of measured q.")
     velocity_cutoff: Annotated[float, Field(gt=0)] | None = Field(
         None, description="First-order low-pass on the velocity, cut-off [Hz] (default: none).")
     delay: Annotated[float, Field(ge=0)] = Field(
-        0.0, description="Measurement delay [s], a whole number of controller periods.")
+        0.0, description="Measurement delay [s], a whole number of controller periods, at most "
+                         "simulation.horizon.")
     seed: Annotated[int, Field(ge=0)] = Field(0, description="Seed of the noise table.")
 
     @property
@@ -109,8 +110,9 @@ def measure(sensors: Sensors, q, qd, period: float):
 
 
 # ---- packing ---------------------------------------------------------------------------
-def check(sensors: Sensors, period: float | None, n: int) -> None:
-    """Validate the sensors against the controller period (called by the scenario)."""
+def check(sensors: Sensors, period: float | None, n: int, horizon: float) -> None:
+    """Validate the sensors against the controller period and the horizon (called by the
+    scenario; the delay ring holds delay / period samples, so the delay is at most the horizon)."""
     for f in ("noise_q", "noise_qd"):
         a = per_joint(getattr(sensors, f), n, f"sensors.{f}")
         if np.any(a < 0):
@@ -120,6 +122,8 @@ def check(sensors: Sensors, period: float | None, n: int) -> None:
     if period is None:
         raise ValueError("sensors are read at the controller's samples: set controller.period "
                          "(e.g. 0.001 for 1 kHz), or turn the sensor models off")
+    if sensors.delay > horizon:
+        raise ValueError(f"sensors.delay = {sensors.delay:g} s must not exceed simulation.horizon = {horizon:g} s")
     d = sensors.delay / period
     if abs(d - round(d)) > 1e-9 * max(d, 1.0):
         raise ValueError(f"sensors.delay = {sensors.delay:g} s must be a whole number of controller "

@@ -14,7 +14,7 @@ import numpy as np
 
 from . import metrics as _metrics
 from ._kernels import loop as _l
-from .errors import SimulationDiverged
+from .errors import SimulationDiverged, SolverFailed
 from .scenario import Scenario
 from .sensors import pack_hardware
 
@@ -187,7 +187,10 @@ def _solve_ivp(s: Scenario, a: Assembled):
     warm = np.zeros(int(a.cp[1]) + a.n + 2 if a.ckind == 5 else 4)
     bound = sim.divergence_bound
 
+    reached = [0.0, a.x0]  # the solver's latest time and state, for a failure's message
+
     def f(t, x):
+        reached[:] = t, x
         dx, _ = _l.rhs_only(t, x, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)
         return dx
 
@@ -195,15 +198,23 @@ def _solve_ivp(s: Scenario, a: Assembled):
         return bound - np.max(np.abs(x)) if np.all(np.isfinite(x)) else -1.0
 
     blowup.terminal = True
-    sol = solve_ivp(f, (0.0, t_rec[-1]), a.x0, method=sim.ivp_method, t_eval=t_rec, rtol=sim.rtol,
-                    atol=sim.atol, max_step=sim.max_step or np.inf, events=blowup)
-    if sol.status == 1 or not sol.success or sol.y.shape[1] != t_rec.size or not np.all(np.isfinite(sol.y)):
-        t_bad = float(sol.t[-1]) if sol.t.size else 0.0
-        x_bad = sol.y[:, -1] if sol.y.size else a.x0
+    try:
+        sol = solve_ivp(f, (0.0, t_rec[-1]), a.x0, method=sim.ivp_method, t_eval=t_rec, rtol=sim.rtol,
+                        atol=sim.atol, max_step=sim.max_step or np.inf, events=blowup)
+    except ValueError as err:  # e.g. Radau / BDF: a Jacobian with inf or NaN entries
+        raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached, bound).state, str(err)) from None
+    t_done = np.asarray(sol.t, dtype=float)  # a list when no t_eval point was reached
+    y_done = np.asarray(sol.y, dtype=float).reshape(a.x0.size, -1)
+    finite = bool(np.all(np.isfinite(y_done)))
+    if sol.status == 1 or not sol.success or t_done.size != t_rec.size or not finite:
+        t_bad = float(t_done[-1]) if t_done.size else 0.0
+        x_bad = y_done[:, -1] if t_done.size else a.x0
         if sol.status == 1 and sol.y_events and len(sol.y_events[0]):
             t_bad, x_bad = float(sol.t_events[0][0]), sol.y_events[0][0]
+        elif finite and sol.status == -1:
+            raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached, bound).state, sol.message)
         raise _diverged(a, t_bad, x_bad, bound)
-    X = sol.y.T.copy()
+    X = y_done.T.copy()
     aux = np.empty((_l.N_AUX, t_rec.size, a.n))
     for i, (ti, xi) in enumerate(zip(t_rec, X)):
         aux[:, i] = _l.rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1][:_l.N_AUX]

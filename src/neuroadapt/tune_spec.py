@@ -49,6 +49,7 @@ objective, the constraints, an optional Monte Carlo set and the study settings::
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any, Literal
@@ -92,6 +93,9 @@ class Gain(Config):
             raise ValueError(f"gain {self.path!r}: low = {self.low:g} > high = {self.high:g}; need low < high")
         if self.scale == "log" and self.low <= 0:
             raise ValueError(f"gain {self.path!r}: scale 'log' needs low > 0, got low = {self.low:g}")
+        if self.scale == "linear" and not math.isfinite(self.high - self.low):
+            raise ValueError(f"gain {self.path!r}: the width high - low = {self.high:g} - ({self.low:g}) is "
+                             "beyond the largest float; narrow the range")
         return self
 
 
@@ -130,7 +134,7 @@ class MonteCarlo(Config):
 class Study(Config):
     name: str | None = Field(None, description="Study name (default: the tune file's stem).")
     sampler: Literal["cmaes", "tpe"] = Field("cmaes", description="Optuna sampler.")
-    seed: Annotated[int, Field(ge=0)] = Field(0, description="Sampler seed.")
+    seed: Annotated[int, Field(ge=0, le=2**32 - 1)] = Field(0, description="Sampler seed (a 32-bit integer).")
     trials: Annotated[int, Field(ge=1)] = Field(30, description="Finished trials the study should reach.")
     pruner: Literal["none", "median"] = Field("none", description="MedianPruner or none.")
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import shutil
 import tempfile
 import tomllib
@@ -15,8 +16,8 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from ..errors import ScenarioError, SimulationDiverged
-from ..scenario import PRESETS, Scenario, preset
+from ..errors import ScenarioError, SimulationDiverged, SolverFailed
+from ..scenario import PRESETS, Scenario, nesting_problem, parse_toml, preset
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
@@ -27,11 +28,20 @@ console = Console()
 
 
 def parse_value(text: str) -> Any:
-    """A ``--set`` value: a TOML value (number, bool, string, array) or a bare string."""
+    """A ``--set`` value: a TOML value (number, bool, string, array) or a bare string.
+
+    Raises ValueError for a value TOML cannot hold (nested too deeply, an integer of too
+    many digits)."""
     try:
-        return tomllib.loads(f"v = {text}")["v"]
-    except tomllib.TOMLDecodeError:
-        return text
+        value = parse_toml(f"v = {text}")["v"]
+    except ValueError as err:
+        if str(err).startswith("not valid TOML"):
+            return text
+        raise ValueError(str(err).removeprefix("line 1: 'v =' is followed by ")) from None
+    problem = nesting_problem(value)
+    if problem:
+        raise ValueError(problem)
+    return value
 
 
 def parse_sets(items: list[str] | None) -> dict[str, Any]:
@@ -41,9 +51,17 @@ def parse_sets(items: list[str] | None) -> dict[str, Any]:
         key, sep, value = item.partition("=")
         key = key.strip()
         if not sep or not key:
-            raise ScenarioError(f"--set {item!r}: expected KEY.PATH=VALUE, e.g. simulation.dt=1e-3")
-        out[key] = parse_value(value.strip())
+            raise ScenarioError(f"--set {shorten(item)!r}: expected KEY.PATH=VALUE, e.g. simulation.dt=1e-3")
+        try:
+            out[key] = parse_value(value.strip())
+        except ValueError as err:
+            raise ScenarioError(f"--set {shorten(key)}: the value is {err}") from None
     return out
+
+
+def shorten(text: str, limit: int = 80) -> str:
+    """``text`` cut to ``limit`` characters (an ellipsis marks the cut)."""
+    return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
 def load_scenario(spec: str, sets: list[str] | None = None) -> Scenario:
@@ -57,16 +75,29 @@ def load_scenario(spec: str, sets: list[str] | None = None) -> Scenario:
     return Scenario.from_toml(path).with_overrides(overrides)
 
 
+# C0 controls but tab and newline, DEL, C1 controls, and the bidirectional overrides
+_CONTROL = re.compile("[\x00-\x08\x0b-\x1f\x7f-\x9f\u200e\u200f\u202a-\u202e\u2066-\u2069]")
+
+
+def shown(text: object) -> str:
+    """User text (a name, a path, a message quoting a value) ready for a rich print: its
+    control characters, which a terminal would obey (``\\x1b[2J`` clears the screen),
+    written out as ``\\x1b``-style escapes, and its rich markup (``[/]``, ``[link=…]``)
+    escaped so that it prints as typed."""
+    return escape(_CONTROL.sub(lambda m: repr(m.group())[1:-1], str(text)))
+
+
 @contextlib.contextmanager
 def handle_errors() -> Iterator[None]:
     """Turn bad input into exit 2 and divergence into exit 3, with the message on stderr."""
     try:
         yield
     except ScenarioError as err:
-        err_console.print(f"[bold red]error:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
+        err_console.print(f"[bold red]error:[/] {shown(err)}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except SimulationDiverged as err:
-        err_console.print(f"[bold red]diverged:[/] {escape(str(err))}", highlight=False, soft_wrap=True)
+        what = "solver failed" if isinstance(err, SolverFailed) else "diverged"
+        err_console.print(f"[bold red]{what}:[/] {shown(err)}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_DIVERGED) from None
 
 
@@ -95,9 +126,9 @@ def output_dir(out: Path) -> Iterator[Path]:
 
 
 def echo_error(message: str, code: int = EXIT_BAD_INPUT) -> None:
-    err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
+    err_console.print(f"[bold red]error:[/] {shown(message)}", highlight=False, soft_wrap=True)
     raise typer.Exit(code)
 
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "console", "echo_error", "err_console",
-           "handle_errors", "load_scenario", "output_dir", "parse_sets", "parse_value"]
+           "handle_errors", "load_scenario", "output_dir", "parse_sets", "parse_value", "shown"]

@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from ._common import console, echo_error, err_console, handle_errors, output_dir
+from ._common import console, echo_error, err_console, handle_errors, output_dir, shown
 
 reproduce_app = typer.Typer(no_args_is_help=True, add_completion=False,
                             help="Reproduce published studies (tables, figures, report).")
@@ -48,7 +48,7 @@ def thesis(out: Annotated[Path, typer.Option(
     total = time.perf_counter() - start
     v = summary["verdicts"]
     console.print(f"{v['reproduced']} checks reproduced, {v['not_reproduced']} not reproduced")
-    console.print(f"report: {out / 'report.html'} (and report.md)")
+    console.print(f"report: {shown(out / 'report.html')} (and report.md)", highlight=False)
     console.print(f"total time: {total:.1f} s")
 
 

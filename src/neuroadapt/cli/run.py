@@ -17,7 +17,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from ._common import console, echo_error, err_console, handle_errors, load_scenario, output_dir, parse_sets
+from ._common import console, echo_error, err_console, handle_errors, load_scenario, output_dir, parse_sets, shown
 
 SetOpt = Annotated[Optional[list[str]], typer.Option(
     "--set", "-s", metavar="KEY.PATH=VALUE",
@@ -75,10 +75,10 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None,
 
     with handle_errors():
         s = _scenario(spec, controller, variant, sets)
-        with err_console.status(f"simulating {s.name} ({s.simulation.horizon:g} s, dt = {s.simulation.dt:g} s)"):
+        with err_console.status(f"simulating {shown(s.name)} ({s.simulation.horizon:g} s, dt = {s.simulation.dt:g} s)"):
             result = simulate(s)
         if out is not None:
-            with err_console.status(f"writing {out}"), _writing(out) as tmp:
+            with err_console.status(f"writing {shown(out)}"), _writing(out) as tmp:
                 from ._output import write_run
 
                 write_run(result, tmp)
@@ -87,10 +87,11 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None,
             return
         from ._output import metrics_table
 
-        _table_console().print(metrics_table(result.metrics, f"{s.name}: {s.simulation.horizon:g} s, "
+        _table_console().print(metrics_table(result.metrics, f"{shown(s.name)}: {s.simulation.horizon:g} s, "
                                                              f"{result.info['wall_time_s']:.2f} s wall"))
         if out is not None:
-            console.print(f"wrote {out}/: scenario.toml, metrics.json, timeseries.parquet, figures/")
+            console.print(f"wrote {shown(out)}/: scenario.toml, metrics.json, timeseries.parquet, figures/",
+                          highlight=False)
 
 
 def _parse_controllers(text: str) -> list[tuple[str, str | None]]:
@@ -193,10 +194,10 @@ def compare(spec: SpecArg,
             for label, s in scenarios.items():
                 try:
                     if scales is not None:
-                        progress.update(task, description=f"{label}: matching RMS τ = {match_effort:g} N m")
+                        progress.update(task, description=f"{shown(label)}: matching RMS τ = {match_effort:g} N m")
                         s, scales[label] = effort.match_effort(s, match_effort)
                         scenarios[label] = s
-                    progress.update(task, description=f"{label}: simulating")
+                    progress.update(task, description=f"{shown(label)}: simulating")
                     results[label] = simulate(s)
                 except SimulationDiverged as err:
                     raise _labelled(err, label) from None
@@ -208,7 +209,7 @@ def compare(spec: SpecArg,
                  + (f", effort-matched to RMS τ = {match_effort:g} N m" if scales is not None else ""))
         note = gain_note(scenarios, matched=scales is not None)
         if out is not None:
-            with err_console.status(f"writing {out}"), _writing(out) as tmp:
+            with err_console.status(f"writing {shown(out)}"), _writing(out) as tmp:
                 from ..io import _json_ready
                 from ._output import write_overlays
 
@@ -225,11 +226,12 @@ def compare(spec: SpecArg,
 
             sys.stdout.write(json.dumps(_json_ready({"title": title, "rows": rows}), allow_nan=False) + "\n")
             return
-        _table_console().print(compare_table(rows, title))
+        _table_console().print(compare_table(rows, shown(title)))
         if note:
-            console.print(note, highlight=False, soft_wrap=True)
+            console.print(shown(note), highlight=False, soft_wrap=True)
         if out is not None:
-            console.print(f"wrote {out}/: comparison.md, comparison.csv, metrics.json, scenarios/, figures/")
+            console.print(f"wrote {shown(out)}/: comparison.md, comparison.csv, metrics.json, scenarios/, figures/",
+                          highlight=False)
 
 
 def _labelled(err, label: str):
@@ -324,7 +326,7 @@ def scenario_check(spec: SpecArg, sets: SetOpt = None) -> None:
     """Validate a scenario file (exit 0) or name what is wrong with it (exit 2)."""
     with handle_errors():
         s = load_scenario(spec, sets)
-        console.print(f"ok: {s.name} ({s.plant.kind}, {s.controller.kind}, {s.simulation.n_steps} steps)",
+        console.print(f"ok: {shown(s.name)} ({s.plant.kind}, {s.controller.kind}, {s.simulation.n_steps} steps)",
                       highlight=False)
 
 

@@ -13,7 +13,7 @@ from typing import Annotated, Optional
 import typer
 from typer.core import TyperGroup
 
-from ._common import EXIT_BAD_INPUT, console, err_console, handle_errors
+from ._common import EXIT_BAD_INPUT, console, err_console, handle_errors, shown
 
 
 class _DefaultRun(TyperGroup):
@@ -53,7 +53,7 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
         summ = pd.read_csv(out / "summary.csv")
     from rich.table import Table
 
-    t = Table(title=f"sweep {d.name}: {d.samples} samples (over those not diverged)")
+    t = Table(title=f"sweep {shown(d.name)}: {d.samples} samples (over those not diverged)")
     cols = (("ise", "median"), ("ise", "q95"), ("itae", "median"), ("itae", "q95"), ("rms_tau", "median"))
     t.add_column("controller", no_wrap=True)
     for m, stat in cols:
@@ -64,9 +64,10 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
         cells = [f"{sub.at[m, stat]:.4g}" if m in sub.index and not math.isnan(sub.at[m, stat]) else "—"
                  for m, stat in cols]
         rate = sub["divergence_rate"].iloc[0] if len(sub) else float("nan")
-        t.add_row(str(lb), *cells, f"{rate:.1%}")
+        t.add_row(shown(lb), *cells, f"{rate:.1%}")
     console.print(t)
-    console.print(f"wrote {out}/: samples.parquet, summary.csv, summary.md, report.html, figures/")
+    console.print(f"wrote {shown(out)}/: samples.parquet, summary.csv, summary.md, report.html, figures/",
+                  highlight=False)
 
 
 @sweep_app.command("replay")
@@ -87,7 +88,7 @@ def replay(directory: Annotated[Path, typer.Argument(metavar="DIR", help="A swee
         items = sw.replay(directory, sample_id, controller)
     all_same = True
     for it in items:
-        t = Table(title=f"sample {sample_id}, {it['controller']}: {it['status']}"
+        t = Table(title=f"sample {sample_id}, {shown(it['controller'])}: {it['status']}"
                   + ("" if math.isnan(it["t_diverged"]) else f" at t = {it['t_diverged']:.6g} s"))
         for col in ("metric", "replayed", "stored", "equal"):
             t.add_column(col, justify="left" if col == "metric" else "right")
@@ -105,7 +106,7 @@ def replay(directory: Annotated[Path, typer.Argument(metavar="DIR", help="A swee
             all_same = False
     if save_scenario is not None:
         items[0]["scenario"].to_toml(save_scenario)
-        console.print(f"wrote {save_scenario}")
+        console.print(f"wrote {shown(save_scenario)}", highlight=False)
     if not all_same:
         err_console.print("[bold red]replay differs from the stored row[/]")
         raise typer.Exit(1)

@@ -21,7 +21,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ._common import EXIT_BAD_INPUT, echo_error, err_console, handle_errors
+from ._common import EXIT_BAD_INPUT, echo_error, err_console, handle_errors, shown
 
 OUTPUTS = ("best.toml", "trials.csv", "summary.json", "history.png", "importance.png", "report.md", "report.html")
 
@@ -64,12 +64,12 @@ def tune(
             raise
         if report:
             out_dir.mkdir(parents=True, exist_ok=True)
-            with err_console.status(f"writing the report into {out_dir}"):
+            with err_console.status(f"writing the report into {shown(out_dir)}"):
                 summary = _write(t, st, out_dir)
             b = summary["before"]
-            start = f"{b['objective']:.6g}" if b["reason"] is None else f"infeasible: {b['reason']}"
+            start = f"{b['objective']:.6g}" if b["reason"] is None else f"infeasible: {shown(b['reason'])}"
             err_console.print(f"best trial {summary['best_trial']}: objective {summary['best_value']:.6g} "
-                              f"(starting gains: {start}); report in {out_dir}", highlight=False)
+                              f"(starting gains: {start}); report in {shown(out_dir)}", highlight=False)
 
 
 def _run(t, url: str, trials: int | None, name: str):
@@ -81,7 +81,7 @@ def _run(t, url: str, trials: int | None, name: str):
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), TextColumn("{task.fields[best]}"), console=err_console,
                   transient=False) as progress:
-        task = progress.add_task(f"tuning {name}", total=target, best="")
+        task = progress.add_task(f"tuning {shown(name)}", total=target, best="")
 
         def on_trial(study, trial):
             try:
