@@ -280,7 +280,7 @@ class Scenario(Config):
         plant = data.get("plant")
         kind = plant.get("kind") if isinstance(plant, dict) else getattr(plant, "kind", None)
         c = data.get("controller")
-        if kind == "one_link" and isinstance(c, dict):
+        if kind == "one_link" and isinstance(c, dict) and isinstance(c.get("kind", "mlnn"), str):
             extra = ctl.ONE_LINK_DEFAULTS.get(c.get("kind", "mlnn"), {})
             data = {**data, "controller": {**extra, **c}}
         return data
@@ -391,11 +391,12 @@ def read_toml(path: str | Path, what: str, error: type[ScenarioError] = Scenario
         raise error(f"{what} {str(path)!r} does not exist") from None
     except OSError as err:
         raise error(f"{what} {path}: cannot read: {err.strerror}") from None
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
+        os.close(fd)
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a device, pipe or socket)"
+        raise error(f"{what} {path}: is {kind}; give a TOML file")
     with os.fdopen(fd, "rb") as f:
-        mode = os.fstat(f.fileno()).st_mode
-        if not stat.S_ISREG(mode):
-            kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a device, pipe or socket)"
-            raise error(f"{what} {path}: is {kind}; give a TOML file")
         try:
             raw = f.read(MAX_FILE_BYTES + 1)
         except OSError as err:

@@ -4,6 +4,8 @@ with a ``register(app)`` function; this module only assembles them."""
 from __future__ import annotations
 
 import importlib
+import os
+import sys
 
 import typer
 
@@ -24,4 +26,17 @@ for _name in _MODULES:
 
 
 def main() -> None:
-    app()
+    """The ``neuroadapt`` command.  Bad input and divergence have their own messages and
+    exit codes (2, 3) in each command; anything else is a bug, reported here in one line
+    with exit code 1 (``NEUROADAPT_DEBUG=1`` shows the traceback instead)."""
+    try:
+        app()
+    except Exception as err:  # the safety net: no command relies on it
+        if os.environ.get("NEUROADAPT_DEBUG"):
+            raise
+        from ._common import err_console, shown
+
+        err_console.print(f"[bold red]internal error:[/] {type(err).__name__}: {shown(err)[:500]} (a bug in "
+                          "neuroadapt: please report the command; NEUROADAPT_DEBUG=1 shows the traceback)",
+                          highlight=False, soft_wrap=True)
+        sys.exit(1)
