@@ -149,7 +149,16 @@ _RULES = [
     "`controller.period` (sampled-data control) and `actuator.delay` must be whole numbers of steps "
     "`simulation.dt`; sensor imperfections (`[sensors]`) need a sampled controller; stateful "
     "`actuator.chain` elements and a sampled controller need `simulation.method = \"rk4\"`.",
-    "No unknown keys anywhere, no NaN or infinity.",
+    "Every buffer is bounded by the horizon: `controller.period`, `actuator.delay.delay` and "
+    "`sensors.delay` are at most `simulation.horizon`; a random deadzone has at most 1 000 000 "
+    "segments, `horizon / actuator.deadzone.segment` ≤ 1 000 000.",
+    "`controller.poles` must be placeable on the one-link model: distinct, complex poles in conjugate "
+    "pairs (scipy `place_poles`).",
+    "No unknown keys anywhere, no NaN or infinity; `controller.V_init_scale` and `V_scale` below "
+    "8.98e307 (the width ±scale must be a finite float).",
+    "A scenario file is a regular UTF-8 TOML file of at most 4 MiB whose tables and arrays nest at most "
+    "32 deep (a folder, a device such as `/dev/zero` or a FIFO is refused); the same holds for sweep "
+    "and tune files.",
 ]
 
 
