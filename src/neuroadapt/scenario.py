@@ -41,6 +41,11 @@ MAX_STEPS = 50_000_000
 MAX_SEGMENTS = 1_000_000
 
 
+def _spaced(n: int) -> str:
+    """50000000 → "50 000 000"."""
+    return f"{n:,}".replace(",", " ")
+
+
 class Plant(Config):
     """The manipulator.  Two links: (2.9) with the PLANT block's values; one link: (2.7)."""
 
@@ -249,7 +254,7 @@ class Simulation(Config):
         steps = self.horizon / self.dt  # inf if it overflows (dt = 5e-324)
         if not steps <= MAX_STEPS:
             raise ValueError(f"horizon / dt = {self.horizon:g} / {self.dt:g} = {steps:.4g} steps; at most "
-                             f"{MAX_STEPS:_} are allowed".replace("_", " "))
+                             f"{_spaced(MAX_STEPS)} are allowed")
         n = round(steps)
         if abs(n * self.dt - self.horizon) > 1e-9 * self.horizon:
             raise ValueError(f"horizon = {self.horizon:g} must be a whole number of steps dt = {self.dt:g}")
@@ -318,8 +323,8 @@ class Scenario(Config):
         dz = self.actuator.deadzone
         if dz.kind == "random" and not horizon / dz.segment <= MAX_SEGMENTS:
             raise ValueError(f"actuator.deadzone.segment = {dz.segment:g} s gives simulation.horizon / segment = "
-                             f"{horizon / dz.segment:.4g} segments; at most {MAX_SEGMENTS:_} are allowed "
-                             f"(segment >= {horizon / MAX_SEGMENTS:g} s)".replace("_", " "))
+                             f"{horizon / dz.segment:.4g} segments; at most {_spaced(MAX_SEGMENTS)} are "
+                             f"allowed (segment >= {horizon / MAX_SEGMENTS:g} s)")
         _act.check_chain(self.actuator, self.plant.n, dt, horizon)
         period = self.controller.period
         if period is not None:
