@@ -284,3 +284,15 @@ def test_an_unexpected_exception_is_one_line_and_exit_1(monkeypatch, capsys):
     assert exit_.value.code == 1
     err = capsys.readouterr().err
     assert "internal error: KeyError" in " ".join(err.split()) and "Traceback" not in err and "\x1b" not in err
+
+
+def test_solve_ivp_that_crawls_stops_at_its_evaluation_budget():
+    """The one-link adaptive loop chatters across the deadzone: DOP853 takes ever smaller
+    steps (minutes for 0.05 s); it stops after 100 evaluations per step dt, exit 3."""
+    from neuroadapt.simulate import SOLVE_IVP_EVALUATIONS_PER_STEP
+
+    res = invoke("run", "thesis-1link", "--set", "simulation.method='solve_ivp'", "--set", "simulation.horizon=0.05")
+    assert res.exit_code == 3, res.output
+    text = message(res)
+    assert f"more than {SOLVE_IVP_EVALUATIONS_PER_STEP * 1000} right-hand-side evaluations" in text
+    assert "solver failed" in text and res.seconds < 60

@@ -178,6 +178,15 @@ def _rk4(s: Scenario, a: Assembled):
     return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, s.controller.kind in ESTIMATING)
 
 
+#: solve_ivp may evaluate the right-hand side this many times per fine step dt (at least
+#: 1000 steps' worth); beyond, the adaptive check is 25 times the work of RK4 and stops.
+SOLVE_IVP_EVALUATIONS_PER_STEP = 100
+
+
+class _OverBudget(Exception):
+    """Raised inside solve_ivp's right-hand side when the evaluation budget is spent."""
+
+
 def _solve_ivp(s: Scenario, a: Assembled):
     from scipy.integrate import solve_ivp
 
@@ -187,10 +196,13 @@ def _solve_ivp(s: Scenario, a: Assembled):
     warm = np.zeros(int(a.cp[1]) + a.n + 2 if a.ckind == 5 else 4)
     bound = sim.divergence_bound
 
-    reached = [0.0, a.x0]  # the solver's latest time and state, for a failure's message
+    reached = [0.0, a.x0, 0]  # the solver's latest time and state, evaluations so far
+    budget = SOLVE_IVP_EVALUATIONS_PER_STEP * max(N, 1000)
 
     def f(t, x):
-        reached[:] = t, x
+        reached[:] = t, x, reached[2] + 1
+        if reached[2] > budget:
+            raise _OverBudget
         dx, _ = _l.rhs_only(t, x, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)
         return dx
 
@@ -202,7 +214,11 @@ def _solve_ivp(s: Scenario, a: Assembled):
         sol = solve_ivp(f, (0.0, t_rec[-1]), a.x0, method=sim.ivp_method, t_eval=t_rec, rtol=sim.rtol,
                         atol=sim.atol, max_step=sim.max_step or np.inf, events=blowup)
     except ValueError as err:  # e.g. Radau / BDF: a Jacobian with inf or NaN entries
-        raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached, bound).state, str(err)) from None
+        raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached[:2], bound).state, str(err)) from None
+    except _OverBudget:
+        raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached[:2], bound).state,
+                           f"more than {budget} right-hand-side evaluations ({SOLVE_IVP_EVALUATIONS_PER_STEP} per "
+                           "step simulation.dt; the fixed-step RK4 needs 4)") from None
     t_done = np.asarray(sol.t, dtype=float)  # a list when no t_eval point was reached
     y_done = np.asarray(sol.y, dtype=float).reshape(a.x0.size, -1)
     finite = bool(np.all(np.isfinite(y_done)))
@@ -212,7 +228,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
         if sol.status == 1 and sol.y_events and len(sol.y_events[0]):
             t_bad, x_bad = float(sol.t_events[0][0]), sol.y_events[0][0]
         elif finite and sol.status == -1:
-            raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached, bound).state, sol.message)
+            raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached[:2], bound).state, sol.message)
         raise _diverged(a, t_bad, x_bad, bound)
     X = y_done.T.copy()
     aux = np.empty((_l.N_AUX, t_rec.size, a.n))
