@@ -296,3 +296,9 @@ def test_solve_ivp_that_crawls_stops_at_its_evaluation_budget():
     text = message(res)
     assert f"more than {SOLVE_IVP_EVALUATIONS_PER_STEP * 1000} right-hand-side evaluations" in text
     assert "solver failed" in text and res.seconds < 60
+
+
+def test_a_stride_beyond_int64_is_bad_input():
+    """Found by the hostile-input campaign: the compiled loop takes the stride as int64."""
+    refused("run", "thesis-2link", "--set", "simulation.stride=9223372036854775808", *H,
+            needles=("simulation.stride", "50000000"))

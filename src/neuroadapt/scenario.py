@@ -241,7 +241,7 @@ class Simulation(Config):
     rtol: PosFloat = Field(1e-8, description="solve_ivp relative tolerance.")
     atol: PosFloat = Field(1e-10, description="solve_ivp absolute tolerance.")
     max_step: PosFloat | None = Field(None, description="solve_ivp largest step [s] (default: dt·stride).")
-    stride: Annotated[int, Field(ge=1)] = Field(1, description="Record every stride-th step.")
+    stride: Annotated[int, Field(ge=1, le=MAX_STEPS)] = Field(1, description="Record every stride-th step (at most 50 000 000).")
     q0: list[float] | None = Field(None, description="Initial joint angles [rad] (default q_d(0)).")
     qd0: list[float] | None = Field(None, description="Initial joint velocities [rad/s] (default 0).")
     seed: Annotated[int, Field(ge=0)] = Field(0, description="Seed of the random initial weights.")
