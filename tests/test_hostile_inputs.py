@@ -302,3 +302,11 @@ def test_a_stride_beyond_int64_is_bad_input():
     """Found by the hostile-input campaign: the compiled loop takes the stride as int64."""
     refused("run", "thesis-2link", "--set", "simulation.stride=9223372036854775808", *H,
             needles=("simulation.stride", "50000000"))
+
+
+def test_negative_zero_init_scale_runs():
+    """Found by the hostile-input campaign: V_init_scale = -0.0 passed ">= 0" and then
+    numpy's uniform(0.0, -0.0) raised; it is read as 0.0 (V̂(0) = 0)."""
+    res = invoke("run", "thesis-2link", "--set", "controller.V_init_scale=-0.0", *H)
+    assert res.exit_code == 0, res.output
+    assert str(preset("thesis-2link", overrides={"controller.V_init_scale": -0.0}).controller.V_init_scale) == "0.0"

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ._config import Config
 from ._kernels import controllers as _k
@@ -267,6 +267,11 @@ class MLNN(_Controller):
                                                        "(the width 2 V_init_scale must be a finite float).")
     W_hat0: list[list[float]] | None = Field(None, description="Initial Ŵ(0), shape (L+1, n) (default 0).")
     V_hat0: list[list[float]] | None = Field(None, description="Initial V̂(0), shape (1+5n, L) (default random).")
+
+    @field_validator("V_init_scale")
+    @classmethod
+    def _no_negative_zero(cls, v: float) -> float:
+        return v + 0.0  # −0.0 → 0.0: numpy's uniform(0.0, −0.0) refuses "high − low < 0"
 
     @model_validator(mode="after")
     def _width(self):
