@@ -310,3 +310,12 @@ def test_negative_zero_init_scale_runs():
     res = invoke("run", "thesis-2link", "--set", "controller.V_init_scale=-0.0", *H)
     assert res.exit_code == 0, res.output
     assert str(preset("thesis-2link", overrides={"controller.V_init_scale": -0.0}).controller.V_init_scale) == "0.0"
+
+
+def test_uniform_between_zero_and_negative_zero():
+    from neuroadapt import sampling
+    from neuroadapt.sweep import from_dict
+
+    d = from_dict({"samples": 1, "controllers": ["pid"], "base": {"preset": "thesis-2link"},
+                   "params": [{"path": "simulation.seed", "kind": "uniform", "low": 0.0, "high": -0.0}]})
+    assert sampling.overrides(preset("thesis-2link"), d.params, 0, 0) == {"simulation.seed": 0.0}

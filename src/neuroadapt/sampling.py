@@ -25,7 +25,7 @@ import math
 from typing import Annotated, Any, Literal, Union, get_args, get_origin
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import Field, field_validator, model_validator
 
 from ._config import Config
 from .errors import ScenarioError
@@ -42,6 +42,11 @@ class Uniform(_Param):
     kind: Literal["uniform"] = "uniform"
     low: float
     high: float
+
+    @field_validator("low", "high")
+    @classmethod
+    def _no_negative_zero(cls, v: float) -> float:
+        return v + 0.0  # −0.0 → 0.0: numpy's uniform(0.0, −0.0) refuses "high − low < 0"
 
     @model_validator(mode="after")
     def _check(self):
