@@ -174,7 +174,8 @@ class Deadband(Config):
 class Delay(Config):
     """Input (transport) delay τ_d, a whole number of steps dt (``"delay"`` in the chain)."""
 
-    delay: PerJoint = Field(0.0, description="Delay τ_d ≥ 0 [s], a multiple of simulation.dt.")
+    delay: PerJoint = Field(0.0, description="Delay τ_d ≥ 0 [s], a multiple of simulation.dt, at most "
+                                             "simulation.horizon.")
 
 
 class SmoothDeadzone(Config):
@@ -226,8 +227,9 @@ def element_values(actuator, name: str, n: int, effort_limits=None) -> list[np.n
     return out
 
 
-def check_chain(actuator, n: int, dt: float, effort_limits=None) -> None:
-    """Validate the chain: known, unique elements; per-joint shapes; signs; delays on the grid."""
+def check_chain(actuator, n: int, dt: float, horizon: float, effort_limits=None) -> None:
+    """Validate the chain: known, unique elements; per-joint shapes; signs; delays on the
+    grid and at most the horizon (the delay line holds τ_d / dt + 1 samples per joint)."""
     chain = list(actuator.chain)
     dup = sorted({c for c in chain if chain.count(c) > 1})
     if dup:
@@ -245,6 +247,9 @@ def check_chain(actuator, n: int, dt: float, effort_limits=None) -> None:
                 shown = getattr(cfg, f) if getattr(cfg, f) is not None else f"{a.tolist()} (the model's effort limits)"
                 raise ValueError(f"{path} = {shown} must be {need}")
             if name == "delay":
+                if np.any(a > horizon):
+                    raise ValueError(f"{path} = {getattr(cfg, f)} s must not exceed simulation.horizon = "
+                                     f"{horizon:g} s")
                 m = np.round(a / dt)
                 if np.any(np.abs(m * dt - a) > 1e-9 * np.maximum(a, dt)):
                     raise ValueError(f"{path} = {getattr(cfg, f)} s must be a whole number of steps "

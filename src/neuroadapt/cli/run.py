@@ -19,7 +19,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from ._common import (ForceOpt, console, echo_error, err_console, handle_errors, load_scenario, output_dir,
-                      parse_sets)
+                      parse_sets, shown)
 
 SetOpt = Annotated[Optional[list[str]], typer.Option(
     "--set", "-s", metavar="KEY.PATH=VALUE",
@@ -81,10 +81,10 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None, force: ForceOpt 
     with handle_errors():
         s = _scenario(spec, controller, variant, sets)
         with _writing(out, "run", force) as tmp:
-            with err_console.status(f"simulating {s.name} ({s.simulation.horizon:g} s, dt = {s.simulation.dt:g} s)"):
+            with err_console.status(f"simulating {shown(s.name)} ({s.simulation.horizon:g} s, dt = {s.simulation.dt:g} s)"):
                 result = simulate(s)
             if tmp is not None:
-                with err_console.status(f"writing {out}"):
+                with err_console.status(f"writing {shown(out)}"):
                     from ._output import write_run
 
                     write_run(result, tmp)
@@ -93,13 +93,14 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None, force: ForceOpt 
             return
         from ._output import metrics_table, torque_note
 
-        _table_console().print(metrics_table(result.metrics, f"{s.name}: {s.simulation.horizon:g} s, "
+        _table_console().print(metrics_table(result.metrics, f"{shown(s.name)}: {s.simulation.horizon:g} s, "
                                                              f"{result.info['wall_time_s']:.2f} s wall"))
         note = torque_note(result)
         if note:
             console.print(note, highlight=False, soft_wrap=True)
         if out is not None:
-            console.print(f"wrote {out}/: scenario.toml, metrics.json, timeseries.parquet, figures/")
+            console.print(f"wrote {shown(out)}/: scenario.toml, metrics.json, timeseries.parquet, figures/",
+                          highlight=False)
 
 
 def compare(spec: SpecArg,
@@ -130,7 +131,7 @@ def compare(spec: SpecArg,
                     progress.advance(task)
                 else:
                     what = f"matching RMS τ = {match_effort:g} N m" if stage == "matching" else stage
-                    progress.update(task, description=f"{label}: {what}")
+                    progress.update(task, description=f"{shown(label)}: {what}")
 
             cmp = _compare(spec, controllers, over, match_effort, on_step=on_step)
         scenarios, results, scales, title = cmp.scenarios, cmp.results, cmp.effort, cmp.title
@@ -138,7 +139,7 @@ def compare(spec: SpecArg,
         rows = compare_rows(metrics, scales)
         note = gain_note(scenarios, matched=scales is not None)
         if tmp is not None:
-            with err_console.status(f"writing {out}"):
+            with err_console.status(f"writing {shown(out)}"):
                 from ..io import _json_ready
                 from ._output import write_overlays
 
@@ -155,11 +156,12 @@ def compare(spec: SpecArg,
 
             sys.stdout.write(json.dumps(_json_ready({"title": title, "rows": rows}), allow_nan=False) + "\n")
             return
-        _table_console().print(compare_table(rows, title))
+        _table_console().print(compare_table(rows, shown(title)))
         if note:
-            console.print(note, highlight=False, soft_wrap=True)
+            console.print(shown(note), highlight=False, soft_wrap=True)
         if out is not None:
-            console.print(f"wrote {out}/: comparison.md, comparison.csv, metrics.json, scenarios/, figures/")
+            console.print(f"wrote {shown(out)}/: comparison.md, comparison.csv, metrics.json, scenarios/, figures/",
+                          highlight=False)
 
 
 def presets(as_json: Annotated[bool, typer.Option("--json", help="Print as JSON.")] = False) -> None:
@@ -254,7 +256,7 @@ def scenario_check(spec: SpecArg, sets: SetOpt = None) -> None:
     """Validate a scenario file (exit 0) or name what is wrong with it (exit 2)."""
     with handle_errors():
         s = load_scenario(spec, sets)
-        console.print(f"ok: {s.name} ({s.plant.kind}, {s.controller.kind}, {s.simulation.n_steps} steps)",
+        console.print(f"ok: {shown(s.name)} ({s.plant.kind}, {s.controller.kind}, {s.simulation.n_steps} steps)",
                       highlight=False)
 
 

@@ -20,7 +20,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ._common import EXIT_BAD_INPUT, err_console, handle_errors
+from ._common import EXIT_BAD_INPUT, err_console, handle_errors, shown
 
 
 def tune(
@@ -50,7 +50,7 @@ def tune(
         with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
                       TimeElapsedColumn(), TextColumn("{task.fields[best]}"), console=err_console,
                       transient=False) as progress:
-            task = progress.add_task(f"tuning {study or t.study_name}", total=target, best="")
+            task = progress.add_task(f"tuning {shown(study or t.study_name)}", total=target, best="")
 
             def on_trial(st, trial):
                 try:
@@ -65,9 +65,9 @@ def tune(
         if res.report is not None:
             summary = res.report
             b = summary["before"]
-            start = f"{b['objective']:.6g}" if b["reason"] is None else f"infeasible: {b['reason']}"
+            start = f"{b['objective']:.6g}" if b["reason"] is None else f"infeasible: {shown(b['reason'])}"
             err_console.print(f"best trial {summary['best_trial']}: objective {summary['best_value']:.6g} "
-                              f"(starting gains: {start}); report in {res.out}", highlight=False)
+                              f"(starting gains: {start}); report in {shown(res.out)}", highlight=False)
 
 
 def register(app: typer.Typer) -> None:
