@@ -90,7 +90,7 @@ def tune_documents() -> list[dict]:
     docs = []
     for name in ("pid-1link.toml", "mlnn-robust.toml"):
         d = _toml(ROOT / "examples" / "tune" / name)
-        d["base"].setdefault("set", {}).update({"simulation.horizon": 0.2, "simulation.dt": 1e-3})
+        d["base"].setdefault("overrides", {}).update({"simulation.horizon": 0.2, "simulation.dt": 1e-3})
         d["monte_carlo"]["samples"] = d["monte_carlo"]["holdout_samples"] = 2
         d["study"]["trials"] = 1
         docs.append(d)
@@ -267,7 +267,7 @@ def _delete(doc, path: tuple) -> None:
 def mutated(draw, bases: list[dict], paths: list[tuple[tuple, object]], dotted: str | None = None):
     """A base document with 1–4 mutations: a schema field set to a drawn value, an
     existing entry replaced or deleted, an unknown key added, or a dotted-path override
-    (sweep ``base.overrides``, tune ``base.set``) into the scenario's schema."""
+    (``base.overrides`` of a sweep or tune file) into the scenario's schema."""
     doc = copy.deepcopy(draw(st.sampled_from(bases)))
     for _ in range(draw(st.integers(1, 3))):
         op = draw(st.sampled_from(["perturb", "perturb", "perturb", "schema", "schema", "replace", "delete",
@@ -436,7 +436,7 @@ def _clip_tune(doc: dict) -> dict:
     return doc
 
 
-@given(text=toml_text(mutated(TUNES, TUNE_PATHS, dotted="base.set").map(_clip_tune)))
+@given(text=toml_text(mutated(TUNES, TUNE_PATHS, dotted="base.overrides").map(_clip_tune)))
 @budget(40)
 def test_tune_documents(text):
     with _folder() as tmp:

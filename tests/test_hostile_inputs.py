@@ -151,7 +151,7 @@ def test_devices_pipes_and_folders_are_not_read(tmp_path):
     sweep.write_text('samples = 1\ncontrollers = ["pid"]\n[base]\nfile = "fifo.toml"\n')
     refused("sweep", str(sweep), "--out", str(tmp_path / "o"), "--no-progress", needles=("not a regular file",))
     tune = tmp_path / "tune.toml"
-    tune.write_text('[base]\nscenario = "/dev/zero"\n[[gain]]\npath = "controller.K"\nlow = 1.0\nhigh = 2.0\n')
+    tune.write_text('controller = "mlnn"\n[base]\nfile = "/dev/zero"\n[[gain]]\npath = "controller.K"\nlow = 1.0\nhigh = 2.0\n')
     refused("tune", str(tune), "--out", str(tmp_path / "t"), needles=("/dev/zero", "not a regular file"))
     assert not (tmp_path / "o").exists()
 
@@ -222,7 +222,7 @@ def test_bad_distributions_are_bad_input(tmp_path, param, needles):
 
 
 def test_tune_monte_carlo_distributions_are_checked(tmp_path):
-    doc = {"base": {"scenario": "thesis-1link", "controller": "pid"},
+    doc = {"controller": "pid", "base": {"preset": "thesis-1link"},
            "gain": [{"path": "controller.kp", "low": 1.0, "high": 10.0}],
            "monte_carlo": {"param": [{"path": "name", "kind": "uniform", "low": 0.5, "high": 2.0, "mode": "scale"}]}}
     f = tmp_path / "tune.toml"

@@ -141,7 +141,7 @@ def degradation(plan, df, metric: str = "ise", factor: float = DEGRADATION_FACTO
 
 
 def _unit(scenario, path: str) -> str:
-    """The unit of a scenario field, from the ``[unit]`` at the end of its description ("" if none)."""
+    """The unit of a scenario field, the last ``[unit]`` of its description ("" if none)."""
     import re
 
     model, field = scenario, None
@@ -150,8 +150,8 @@ def _unit(scenario, path: str) -> str:
         if field is None:
             return ""
         model = getattr(model, k)
-    m = re.search(r"\[([^\]]+)\]\.?$", field.description or "")
-    return m.group(1) if m else ""
+    found = re.findall(r"\[([^\]]+)\]", field.description or "")  # the last [unit] of "… [N m], per joint."
+    return found[-1] if found else ""
 
 
 def _v(v) -> str:
