@@ -235,7 +235,10 @@ def saturation_limit(s: Scenario) -> np.ndarray | None:
     """u_max per joint if the actuator chain saturates, else None (``sat_fraction``)."""
     if "saturation" not in s.actuator.chain:
         return None
-    return np.broadcast_to(np.asarray(s.actuator.saturation.u_max, dtype=float), (s.plant.n,)).copy()
+    from .actuators import element_values
+
+    # an unset limit is the chain model's effort limits, else actuators.U_MAX
+    return element_values(s.actuator, "saturation", s.plant.n, s.plant.effort_limits)[0].copy()
 
 
 def _rk4(s: Scenario, a: Assembled):

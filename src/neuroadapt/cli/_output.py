@@ -10,6 +10,7 @@ import io as _io
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
 from rich.markup import escape
 from rich.table import Table
 
@@ -64,9 +65,13 @@ def torque_note(result: "Result") -> str | None:
     m = result.metrics
     if "sat_fraction" not in m:
         return None
-    u_max = result.scenario.actuator.saturation.u_max
-    limit = ", ".join(f"{x:g}" for x in u_max) if isinstance(u_max, list) else f"{u_max:g}"
-    sat = " and ".join(f"{100 * f:.1f} % of the time on joint {j + 1}" for j, f in enumerate(m["sat_fraction_joint"]))
+    from ..simulate import saturation_limit
+
+    u_max = saturation_limit(result.scenario)
+    limit = f"{u_max[0]:g}" if np.all(u_max == u_max[0]) else ", ".join(f"{x:g}" for x in u_max)
+    frac = m["sat_fraction_joint"]
+    sat = (" and ".join(f"{100 * f:.1f} % of the time on joint {j + 1}" for j, f in enumerate(frac)) if len(frac) <= 2
+           else "on joints 1–" + f"{len(frac)} this fraction of the time: " + ", ".join(f"{100 * f:.1f} %" for f in frac))
     return (f"τ is the controller's command (RMS {m['rms_tau']:.3g} N m, max {m['max_tau']:.3g} N m); the drives "
             f"are limited to |u| ≤ {limit} N m, and the torque that reaches the joints, τ_in, has RMS "
             f"{m['rms_tau_in']:.3g} N m. The command exceeds the limit {sat}.")
