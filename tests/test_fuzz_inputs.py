@@ -103,19 +103,7 @@ TUNES = tune_documents()
 
 
 # ---- the schemas' field paths ------------------------------------------------------------------
-def _unwrap(annotation):
-    """The annotation without Annotated / Optional layers."""
-    while True:
-        origin = typing.get_origin(annotation)
-        if origin is typing.Annotated:
-            annotation = typing.get_args(annotation)[0]
-        elif origin in (typing.Union, types.UnionType):
-            args = [a for a in typing.get_args(annotation) if a is not type(None)]
-            if len(args) != 1:
-                return annotation
-            annotation = args[0]
-        else:
-            return annotation
+from neuroadapt.errors import _unwrap  # noqa: E402  (the annotation without Annotated / Optional layers)
 
 
 def _models(annotation) -> list[type[BaseModel]]:
