@@ -144,8 +144,11 @@ def _unit(scenario, path: str) -> str:
     """The unit of a scenario field, the last ``[unit]`` of its description ("" if none)."""
     import re
 
+    parts = path.split(".")
+    if parts and parts[-1].isdigit():  # one entry of a vector field: the vector's unit
+        parts = parts[:-1]
     model, field = scenario, None
-    for k in path.split("."):
+    for k in parts:
         field = type(model).model_fields.get(k) if hasattr(type(model), "model_fields") else None
         if field is None:
             return ""
@@ -251,22 +254,7 @@ def field_axis_label(path: str, base=None) -> str:
     ``base`` (a Scenario) resolves the controller's fields; a field whose description
     gives no unit is labelled "(unit: see docs/scenario.md)".
     """
-    import re
-
-    parts = path.split(".")
-    if parts and parts[-1].isdigit():  # one entry of a vector field
-        parts = parts[:-1]
-    unit = None
-    if base is not None:
-        obj = base
-        try:
-            for part in parts[:-1]:
-                obj = getattr(obj, part)
-            desc = type(obj).model_fields[parts[-1]].description or ""
-            found = re.findall(r"\[([^\]]+)\]", desc)
-            unit = found[-1] if found else None
-        except (AttributeError, KeyError):
-            unit = None
+    unit = _unit(base, path) if base is not None else ""
     return f"{path} [{unit}]" if unit else f"{path} (unit: see docs/scenario.md)"
 
 
