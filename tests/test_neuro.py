@@ -5,6 +5,8 @@ import pytest
 
 import neuroadapt as na
 from neuroadapt._kernels import controllers as kc
+from neuroadapt._kernels.laws import slnn as slnn_kernel
+from neuroadapt._kernels.layout import unpack
 from neuroadapt._kernels import loop
 from neuroadapt.simulate import assemble
 
@@ -75,9 +77,9 @@ def test_corrected_mlnn_law(rng):
 def test_corrected_slnn_uses_a_fixed_seeded_input_layer_and_all_units(rng):
     s = na.preset("thesis-2link", controller="slnn", variant="corrected")
     a = assemble(s)
-    V = a.cp[7:7 + 110].reshape(11, 10)
+    V = unpack(a.cp, slnn_kernel.PARAMS, "V").reshape(11, 10)
     assert np.all(np.abs(V) <= 0.3) and np.unique(V).size == 110
-    np.testing.assert_array_equal(V, assemble(s).cp[7:7 + 110].reshape(11, 10))  # seeded
+    np.testing.assert_array_equal(V, unpack(assemble(s).cp, slnn_kernel.PARAMS, "V").reshape(11, 10))  # seeded
     t = 1.3
     x = _state(rng, 22)
     dx, aux = _eval(s, t, x)

@@ -217,7 +217,7 @@ def render() -> str:
         plants = ", ".join(ctl.PLANTS[kind])
         one = ctl.ONE_LINK_DEFAULTS.get(kind, {})
         lines += [f"### `kind = \"{kind}\"`", "", _doc(cls), "",
-                  f"Equations: {ctl._EQUATIONS[kind]}. Plants: {plants}.", "",
+                  f"Equations: {cls.equations}. Plants: {plants}.", "",
                   *_table(cls, "controller.", one_link=one if one else None), ""]
     lines += ["## Rules checked across fields", "", *[f"- {r}" for r in _RULES], ""]
     lines += ["## Presets", "", "| name | description |", "|---|---|"]

@@ -473,7 +473,7 @@ class Scenario(Config):
         for path, v in checks:
             if v is not None and len(v) != n:
                 raise ValueError(f"{path} = {v} must have {n} entries (one per joint)")
-        for name, shape in _matrix_shapes(c, n).items():
+        for name, shape in c.initial_shapes(ctl.Context(n, self.plant)).items():
             v = getattr(c, name, None)
             if v is not None and np.shape(np.asarray(v, dtype=object)) != shape:
                 raise ValueError(f"controller.{name} must have shape {shape}, got {np.shape(np.asarray(v, dtype=object))}")
@@ -553,7 +553,7 @@ class Scenario(Config):
         if dz["joints"] is None:
             dz["joints"] = [True] * n
         c = d["controller"]
-        for name, shape in _matrix_shapes(self.controller, n).items():
+        for name, shape in self.controller.initial_shapes(ctl.Context(n, self.plant)).items():
             if name != "V_hat0" and c.get(name, 0) is None:
                 c[name] = np.zeros(shape).tolist()
         return Scenario.from_dict(_drop_none(d))
@@ -704,20 +704,6 @@ def nesting_problem(value: Any, limit: int = MAX_DEPTH) -> str | None:
             for k, v in items:
                 stack.append((v, depth + 1, f"{where}.{k}" if where else str(k)))
     return None
-
-
-def _matrix_shapes(c, n: int) -> dict[str, tuple[int, ...]]:
-    nin = 1 + 5 * n
-    L = getattr(c, "L", 0)
-    shapes = {}
-    if c.kind in ("slnn", "mlnn"):
-        shapes["W_hat0"] = (L + 1, n)
-    if c.kind == "mlnn":
-        shapes["V_hat0"] = (nin, L)
-    if c.kind in ("adaptive", "composite"):
-        p = (2 if n == 1 else 7) if c.kind == "adaptive" else (3 if n == 1 else 7)
-        shapes["theta_hat0"] = (p,)
-    return shapes
 
 
 def _plain(value):

@@ -16,12 +16,11 @@ import numpy as np
 from . import metrics as _metrics
 from ._kernels import loop as _l
 from .errors import ScenarioError, SimulationDiverged, SolverFailed
+from .laws import Context
 from .scenario import Scenario
 from .sensors import pack_hardware
 
 
-#: Controller kinds with an estimate f̂ of the unknown dynamics (estimation-error metrics).
-ESTIMATING = ("adaptive", "composite", "slnn", "mlnn")
 
 
 @dataclass(frozen=True)
@@ -52,17 +51,8 @@ def assemble(s: Scenario) -> Assembled:
     _kr.evaluate(rp, 0.0, n, q_des0, np.zeros(n), np.zeros(n))
     q0 = q_des0 if s.simulation.q0 is None else np.asarray(s.simulation.q0, dtype=float)
     qd0 = np.zeros(n) if s.simulation.qd0 is None else np.asarray(s.simulation.qd0, dtype=float)
-    info: dict = {}
-    c = s.controller
-    if c.kind == "state_feedback":
-        A, B = s.plant.model().state_space()
-        packed = c.pack(n, s.simulation.seed, q0, qd0, s.plant.code, A=A, B=B)
-        K = packed.params[1:3]
-        poles = np.linalg.eigvals(A - B @ K[None, :])
-        info["gain_K"] = K.tolist()
-        info["closed_loop_poles"] = [[float(p.real), float(p.imag)] for p in sorted(poles, key=lambda z: z.imag)]
-    else:
-        packed = c.pack(n, s.simulation.seed, q0, qd0, s.plant.code)
+    packed = s.controller.pack(Context(n, s.plant, s.simulation.seed, q0, qd0))
+    info = dict(packed.info or {})
     x0 = np.concatenate([q0, qd0, packed.x0])
     states = {k: (2 * n + off, shape) for k, (off, shape) in packed.states.items()}
     sp, hs = pack_hardware(s, packed.x0.size)
@@ -128,25 +118,15 @@ class Result:
         return plot_result(self, fig=fig)
 
 
-def _true_params(s: Scenario) -> np.ndarray | None:
-    """The θ that θ̂ (or Φ̂) estimates, rigid-body part only (dz varies in time)."""
-    c = s.controller.kind
-    if c not in ("adaptive", "composite"):
-        return None
-    m = s.plant.model()
-    if s.plant.kind == "one_link":
-        return np.array([m.B, m.J]) if c == "adaptive" else m.theta[:2]
-    return m.theta[:5]
-
-
 def _theta_error(s: Scenario, a: Assembled, X: np.ndarray) -> np.ndarray | None:
-    """‖θ̂ − θ‖ along the recorded states X (rigid-body part), or None without a θ̂."""
-    theta = _true_params(s)
-    if theta is None:
+    """‖θ̂ − θ‖ along the recorded states X (rigid-body part: dz varies in time), or None
+    if the law estimates no parameter vector (:meth:`neuroadapt.laws.Law.true_parameters`)."""
+    true = s.controller.true_parameters(Context(a.n, s.plant))
+    if true is None:
         return None
-    off = a.states["Phi_hat" if "Phi_hat" in a.states else "theta_hat"][0]
+    name, theta = true
     out = np.empty(X.shape[0])
-    _l.estimate_error(np.ascontiguousarray(X), off, np.ascontiguousarray(theta, dtype=float), out)
+    _l.estimate_error(np.ascontiguousarray(X), a.states[name][0], np.ascontiguousarray(theta, dtype=float), out)
     return out
 
 
@@ -253,7 +233,7 @@ def _rk4(s: Scenario, a: Assembled):
     if status != _l.OK:
         raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
     t = np.arange(n_rec) * (sim.dt * sim.stride)
-    return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, s.controller.kind in ESTIMATING,
+    return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, s.controller.estimates is not None,
                                                          saturation_limit(s) is not None)
 
 
@@ -272,7 +252,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
     sim = s.simulation
     N = sim.n_steps
     t_rec = np.arange(N // sim.stride + 1) * (sim.dt * sim.stride)
-    warm = np.zeros(int(a.cp[1]) + a.n + 2 if a.ckind == 5 else 4)
+    warm = np.zeros(_l.warm_size(a.ckind, a.cp, a.n))
     bound = sim.divergence_bound
 
     reached = [0.0, a.x0, 0]  # the solver's latest time and state, evaluations so far
@@ -313,7 +293,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
     aux = np.empty((_l.N_AUX, t_rec.size, a.n))
     for i, (ti, xi) in enumerate(zip(t_rec, X)):
         aux[:, i] = _l.rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1][:_l.N_AUX]
-    has_est = s.controller.kind in ESTIMATING
+    has_est = s.controller.estimates is not None
     m = _metrics.from_signals(t_rec, aux[_l.E], aux[_l.R], aux[_l.TAU], aux[_l.U],
                               aux[_l.F_HAT] if has_est else None, aux[_l.F_TRUE] if has_est else None,
                               aux[_l.TAU_IN], saturation_limit(s))
@@ -433,7 +413,7 @@ def _pad_rows(arrays: list[np.ndarray]) -> np.ndarray:
 
 def _batch_metrics(s: Scenario, a: Assembled, acc: np.ndarray, x_end: np.ndarray) -> dict:
     """The metrics of :func:`simulate` from a batch row (same formulas, same order)."""
-    m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1, s.controller.kind in ESTIMATING,
+    m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1, s.controller.estimates is not None,
                                    saturation_limit(s) is not None)
     err = _theta_error(s, a, x_end[None, :])
     if err is not None:

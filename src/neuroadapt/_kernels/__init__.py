@@ -36,8 +36,8 @@ _HERE = Path(__file__).resolve().parent
 
 def _source_hash() -> str:
     h = hashlib.sha256(numba.__version__.encode())
-    for path in sorted(_HERE.glob("*.py")):
-        h.update(path.name.encode())
+    for path in sorted(_HERE.rglob("*.py")):
+        h.update(path.relative_to(_HERE).as_posix().encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
 

@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit, prange
 
 from . import actuators, controllers, plants, references, sampled, sensors
+from .controllers import warm_size  # noqa: F401 (re-exported)
 # the signal rows, also for the recorded signals of neuroadapt.simulate
 from .signals import (D_MINUS, D_PLUS, E, E_DOT, F_HAT, F_TRUE, N_SIG, Q_DES, Q_M,  # noqa: F401
                       QD_DES, QD_M, QDD_DES, R, TAU, TAU_IN, U)
@@ -34,12 +35,6 @@ N_ACC = 15
 
 OK = 0
 DIVERGED = 1
-
-
-@njit(cache=True)
-def warm_size(ckind, cp, n):
-    """Length of the ``warm`` array: the MLNN's top singular vectors of V̂ and Ŵ."""
-    return int(cp[1]) + n + 2 if ckind == controllers.MLNN else 4
 
 
 @njit(cache=True, _nrt=False)
