@@ -24,6 +24,7 @@ from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from . import controllers as ctl
+from . import references as refs
 from . import scenario as sc
 
 DEFAULT_PATH = Path("docs") / "scenario.md"
@@ -148,6 +149,17 @@ _RULES = [
     "d_plus − |d_plus_amplitude| > 0 and d_minus + |d_minus_amplitude| < 0; `d_plus_range` = [lo, hi] with 0 < lo ≤ hi, `d_minus_range` "
     "with lo ≤ hi < 0.",
     "`simulation`: dt ≤ horizon, horizon a whole number of steps dt, at most 50 000 000 steps.",
+    "`reference`: a kind's own fields only (`sinusoid`, `constant`: offset, amplitude, omega, phase, "
+    "harmonics; `quintic`: waypoints and times, both required, one time per waypoint, strictly increasing "
+    "from ≥ 0; `recorded`: file, required, and columns); switching `reference.kind` with `--set` drops the "
+    "other kinds' fields.",
+    "`reference.kind = \"recorded\"`: `reference.file` is a regular `.csv` (header row) or `.parquet`/`.pq` "
+    f"file of at most {refs.MAX_DATA_BYTES // 2**20} MiB and {refs.MAX_SAMPLES:,} rows".replace(",", " ") + " "
+    "with a column `t` and the joint columns (`q1` … `qn`, and no others; or the names in "
+    "`reference.columns`, other columns ignored), every value a finite number, t strictly increasing, at "
+    "least 2 rows, covering the run: first t ≤ 0 and last t ≥ `simulation.horizon`. A relative path is "
+    "taken from the scenario file's folder (docs/conventions.md §4.5).",
+
     "Vectors per joint (`reference.*`, `simulation.q0`, `simulation.qd0`, `actuator.deadzone.joints`, "
     "`controller.kp`/`ki`/`kd`, open-loop vectors) must have one entry per joint (2 for `two_link`, "
     "1 for `one_link`, the model's joint count for `chain`); per-joint parameters (the deadzone widths, "

@@ -12,7 +12,6 @@ import functools
 import math
 import os
 import re
-import stat
 import sys
 import tomllib
 from pathlib import Path
@@ -26,6 +25,7 @@ from . import actuators as _act
 from . import controllers as ctl
 from . import sensors as _sens
 from ._config import Config
+from ._files import read_regular
 from ._kernels import actuators as _ka
 from ._kernels import plants as _kp
 from .errors import ScenarioError
@@ -353,19 +353,105 @@ class SineTerm(Config):
 
 
 class Reference(Config):
-    """Desired path q_d(t) = offset + amplitude sin(ω t + φ) (+ harmonics), per joint.
+    """Desired path q_d(t) per joint, with its first two derivatives, of one of four kinds.
 
-    Default: the thesis path (5.50), q_d = 2.5 + 1.2 sin t on every joint.
+    ``sinusoid``: q_d = offset + amplitude sin(ω t + φ) (+ harmonics); the default is the
+    thesis path (5.50), q_d = 2.5 + 1.2 sin t on every joint.  ``constant``: q_d = offset.
+    ``quintic``: point to point through ``waypoints`` at ``times``, at rest at each (the
+    rest-to-rest quintic between two waypoints, :func:`neuroadapt.references.quintic`),
+    holding the first waypoint before its time and the last after its time.  ``recorded``:
+    the samples of a CSV or Parquet ``file`` (a column ``t`` [s], one column per joint)
+    through a C² cubic spline, q̇_d and q̈_d its derivatives
+    (:func:`neuroadapt.references.spline`); the data must cover [0, simulation.horizon].
     """
 
-    kind: Literal["sinusoid", "constant"] = Field("sinusoid", description="sinusoid or constant set-point.")
-    offset: list[float] | None = Field(None, description="Offset per joint [rad] (default 2.5).")
-    amplitude: list[float] | None = Field(None, description="Amplitude per joint [rad] (default 1.2).")
-    omega: list[float] | None = Field(None, description="Angular frequency per joint [rad/s] (default 1).")
-    phase: list[float] | None = Field(None, description="Phase per joint [rad] (default 0).")
-    harmonics: list[SineTerm] = Field([], description="Extra sine terms added to the sinusoid.")
+    kind: Literal["sinusoid", "constant", "quintic", "recorded"] = Field(
+        "sinusoid", description="sinusoid, constant set-point, quintic (waypoints) or recorded (a data file).")
+    offset: list[float] | None = Field(None, description="Sinusoid, constant: offset per joint [rad] (default 2.5).")
+    amplitude: list[float] | None = Field(None, description="Sinusoid: amplitude per joint [rad] (default 1.2).")
+    omega: list[float] | None = Field(None, description="Sinusoid: angular frequency per joint [rad/s] (default 1).")
+    phase: list[float] | None = Field(None, description="Sinusoid: phase per joint [rad] (default 0).")
+    harmonics: list[SineTerm] = Field([], description="Sinusoid: extra sine terms added to the sinusoid.")
+    waypoints: list[list[float]] | None = Field(
+        None, description="Quintic (required): the joint positions at each waypoint, one entry per joint each [rad].")
+    times: list[float] | None = Field(
+        None, description="Quintic (required): the time of each waypoint [s], strictly increasing, the first >= 0.")
+    file: str | None = Field(
+        None, description="Recorded (required): a CSV (header row) or Parquet file with a column t [s] and one "
+                          "column per joint [rad]; a relative path is taken from the scenario file's folder.")
+    columns: list[str] | None = Field(
+        None, description="Recorded: the joint columns in joint order (default q1 ... qn, and then the file "
+                          "holds no other columns than t and those).")
+
+    #: The fields of each kind (a field of another kind is refused; switching
+    #: ``reference.kind`` with ``--set`` drops the fields the new kind does not have).
+    FIELDS: ClassVar[dict[str, tuple[str, ...]]] = {
+        "sinusoid": ("offset", "amplitude", "omega", "phase", "harmonics"),
+        "constant": ("offset", "amplitude", "omega", "phase", "harmonics"),
+        "quintic": ("waypoints", "times"),
+        "recorded": ("file", "columns"),
+    }
+
+    @model_validator(mode="after")
+    def _kind_fields(self):
+        mine = self.FIELDS[self.kind]
+        for f in type(self).model_fields:
+            if f == "kind" or f in mine or getattr(self, f) in (None, []):
+                continue
+            owners = " or ".join(repr(k) for k, fs in self.FIELDS.items() if f in fs)
+            raise ValueError(f"reference.{f} applies to reference.kind = {owners} only, not {self.kind!r}")
+        for f in mine:
+            if f in ("waypoints", "times", "file") and getattr(self, f) is None:
+                need = {"quintic": "waypoints and reference.times (one time per waypoint)",
+                        "recorded": "file (a CSV or Parquet file with a column t and one column per joint)"}
+                raise ValueError(f"reference.{f} is required for reference.kind = {self.kind!r}: give "
+                                 f"reference.{need[self.kind]}")
+        if self.kind == "quintic":
+            t, w = self.times, self.waypoints
+            if len(t) == 0 or len(t) != len(w):
+                raise ValueError(f"reference.times has {len(t)} entries and reference.waypoints {len(w)}: "
+                                 "give one time per waypoint (at least one)")
+            if t[0] < 0:
+                raise ValueError(f"reference.times = {t}: the first time must be >= 0 (the run starts at 0)")
+            for i in range(len(t) - 1):
+                if not t[i + 1] > t[i]:
+                    raise ValueError(f"reference.times = {t} must be strictly increasing: entry {i + 1} "
+                                     f"({t[i + 1]:g}) is not after entry {i} ({t[i]:g})")
+            if len({len(p) for p in w}) == 1:
+                from .references import quintic
+
+                with np.errstate(all="ignore"):
+                    finite = np.isfinite(quintic(t, w).c).all()
+                if not finite:
+                    raise ValueError(f"reference.waypoints and reference.times = {t} give a path that is not a "
+                                     "finite number (waypoints too far apart for float or times too close together)")
+        if self.kind == "recorded":
+            if not self.file.strip():
+                raise ValueError("reference.file = '' is empty; give a CSV or Parquet file")
+            if self.columns is not None:
+                from .references import TIME_COLUMN
+
+                for c in self.columns:
+                    if not c.strip() or c.strip() == TIME_COLUMN or self.columns.count(c) > 1:
+                        raise ValueError(f"reference.columns = {self.columns}: {c!r} cannot name a joint "
+                                         f"column (names must be distinct, not empty and not {TIME_COLUMN!r})")
+        return self
+
+    def recorded(self, n: int):
+        """``(t, q, rp)`` of a recorded reference (:func:`neuroadapt.references.recorded`)."""
+        from .references import recorded
+
+        cols = None if self.columns is None else [c.strip() for c in self.columns]
+        return recorded(self.file, cols, n)
 
     def pack(self, n: int) -> np.ndarray:
+        from . import references as _ref
+
+        if self.kind == "quintic":
+            return _ref.pack(_ref.quintic(self.times, self.waypoints))
+        if self.kind == "recorded":
+            return self.recorded(n)[2]
+
         def v(x, d):
             return np.full(n, d) if x is None else np.asarray(x, dtype=float)
         off = v(self.offset, 2.5)
@@ -381,6 +467,7 @@ class Reference(Config):
         return np.array(rp)
 
     def vectors(self):
+        """(field, value) of every per-joint vector (one entry per joint each)."""
         yield "offset", self.offset
         yield "amplitude", self.amplitude
         yield "omega", self.omega
@@ -389,6 +476,9 @@ class Reference(Config):
             yield f"harmonics.{i}.amplitude", h.amplitude
             yield f"harmonics.{i}.omega", h.omega
             yield f"harmonics.{i}.phase", h.phase
+        for i, w in enumerate(self.waypoints or []):
+            yield f"waypoints.{i}", w
+        yield "columns", self.columns
 
 
 class Simulation(Config):
@@ -482,6 +572,21 @@ class Scenario(Config):
         return self
 
     @model_validator(mode="after")
+    def _recorded(self):
+        ref, horizon = self.reference, self.simulation.horizon
+        if ref.kind != "recorded":
+            return self
+        t = ref.recorded(self.plant.n)[0]
+        if t[0] > 0.0:
+            raise ValueError(f"reference.file = {ref.file!r}: the data start at t = {t[0]:g} s, after the "
+                             "run's start at 0; the t column must cover [0, simulation.horizon]")
+        if horizon > t[-1]:
+            raise ValueError(f"simulation.horizon = {horizon:g} s runs past the data of reference.file = "
+                             f"{ref.file!r} (t from {t[0]:g} to {t[-1]:g} s); allowed: a horizon of at most "
+                             f"{t[-1]:g} s, or a longer recording")
+        return self
+
+    @model_validator(mode="after")
     def _hardware(self):
         # actuator chain, sampled-data period and sensors against the fine grid dt; every
         # buffer they need (delay lines, random widths, noise) is bounded by the horizon
@@ -537,7 +642,7 @@ class Scenario(Config):
         d = self.model_dump(mode="json")
         ref = d["reference"]
         for key, default in (("offset", 2.5), ("amplitude", 1.2), ("omega", 1.0), ("phase", 0.0)):
-            if ref[key] is None:
+            if ref[key] is None and self.reference.kind in ("sinusoid", "constant"):
                 ref[key] = [default] * n
         for h in ref["harmonics"]:
             if h["phase"] is None:
@@ -591,7 +696,7 @@ class Scenario(Config):
         data = read_toml(path, "scenario file")
         if not data:
             raise ScenarioError(f"{path}: empty scenario file (expected sections such as [plant], [controller])")
-        return cls.from_dict(data)
+        return cls.from_dict(_files_from(data, Path(path).parent))
 
     def with_overrides(self, overrides: dict[str, Any] | None) -> "Scenario":
         """A new scenario with fields replaced by dotted path: ``{"simulation.dt": 1e-3}``."""
@@ -601,6 +706,17 @@ class Scenario(Config):
         for path, value in overrides.items():
             set_path(data, path, value)
         return Scenario.from_dict(data)
+
+
+def _files_from(data: dict, folder: Path) -> dict:
+    """``data`` with a relative ``reference.file`` taken from ``folder`` (the scenario
+    file's) and made absolute, so that every copy of the scenario (``with_overrides``, a
+    sweep's workers, the ``scenario.toml`` beside results) reads the same file."""
+    ref = data.get("reference")
+    f = ref.get("file") if isinstance(ref, dict) else None
+    if isinstance(f, str) and f.strip() and "\0" not in f and not Path(os.path.expanduser(f)).is_absolute():
+        data = {**data, "reference": {**ref, "file": os.path.abspath(folder / f)}}
+    return data
 
 
 def _drop_none(d):
@@ -632,26 +748,7 @@ def read_toml(path: str | Path, what: str, error: type[ScenarioError] = Scenario
     such as ``/dev/zero`` or a FIFO is refused without blocking), and its tables and
     arrays may nest at most :data:`MAX_DEPTH` deep.
     """
-    path = Path(path)
-    try:
-        # O_NONBLOCK: opening a FIFO returns at once instead of waiting for a writer
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
-    except FileNotFoundError:
-        raise error(f"{what} {str(path)!r} does not exist") from None
-    except OSError as err:
-        raise error(f"{what} {path}: cannot read: {err.strerror}") from None
-    mode = os.fstat(fd).st_mode
-    if not stat.S_ISREG(mode):
-        os.close(fd)
-        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a device, pipe or socket)"
-        raise error(f"{what} {path}: is {kind}; give a TOML file")
-    with os.fdopen(fd, "rb") as f:
-        try:
-            raw = f.read(MAX_FILE_BYTES + 1)
-        except OSError as err:
-            raise error(f"{what} {path}: cannot read: {err.strerror}") from None
-    if len(raw) > MAX_FILE_BYTES:
-        raise error(f"{what} {path}: larger than {MAX_FILE_BYTES // 2**20} MiB; not a scenario, sweep or tune file")
+    raw = read_regular(path, what, MAX_FILE_BYTES, "a TOML file", "; not a scenario, sweep or tune file", error)
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
@@ -757,6 +854,9 @@ def set_path(data: dict, path: str, value: Any) -> None:
         keep = {k: node[k] for k in ("variant", "period") if k in node and cls is not None and k in cls.model_fields}
         node.clear()
         node.update(keep)
+    if keys == ["reference", "kind"] and node.get("kind", "sinusoid") != value and value in Reference.FIELDS:
+        for k in [k for k in node if k != "kind" and k not in Reference.FIELDS[value]]:
+            del node[k]
     node[keys[-1]] = _plain(value)
 
 
