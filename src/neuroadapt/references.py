@@ -101,10 +101,11 @@ def quintic(times, waypoints) -> PPoly:
         T = t[i + 1] - t[i]
         d = w[i + 1] - w[i]
         x.append(t[i])
-        pieces.append(np.vstack([6 * d / T**5, -15 * d / T**4, 10 * d / T**3,
-                                 np.zeros(n), np.zeros(n), w[i]]))
+        with np.errstate(all="ignore"):  # extreme inputs give inf or nan: the scenario refuses them
+            pieces.append(np.vstack([6 * d / T**5, -15 * d / T**4, 10 * d / T**3,
+                                     np.zeros(n), np.zeros(n), w[i]]))
     hold(t[-1], w[-1])
-    x.append(t[-1] + max(1.0, abs(t[-1])))  # the end of the last (constant) piece: any later time
+    x.append(max(t[-1] + 1.0, np.nextafter(t[-1], np.inf)))  # the end of the last (constant) piece: any later time
     return PPoly(np.stack(pieces, axis=1), np.array(x))
 
 

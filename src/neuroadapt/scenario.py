@@ -420,14 +420,12 @@ class Reference(Config):
             if len({len(p) for p in w}) == 1:
                 from .references import quintic
 
-                with np.errstate(all="ignore"):
-                    finite = np.isfinite(quintic(t, w).c).all()
-                if not finite:
+                if not np.isfinite(quintic(t, w).c).all():
                     raise ValueError(f"reference.waypoints and reference.times = {t} give a path that is not a "
                                      "finite number (waypoints too far apart for float or times too close together)")
         if self.kind == "recorded":
             if not self.file.strip():
-                raise ValueError("reference.file = '' is empty; give a CSV or Parquet file")
+                raise ValueError(f"reference.file = {self.file!r} is empty; give a CSV or Parquet file")
             if self.columns is not None:
                 from .references import TIME_COLUMN
 
