@@ -66,7 +66,7 @@ def _load_model(name: str, stamp: tuple):
 def _model_stamp(name: str) -> tuple:
     """Modification time and size of a model file (a bundled name: ()), so that an edited
     file is read again."""
-    path = Path(name).expanduser()
+    path = Path(os.path.expanduser(name))  # Path.expanduser raises on an unknown ~user
     if path.suffix in (".xml", ".urdf") and path.is_file():
         st = path.stat()
         return (st.st_mtime_ns, st.st_size)

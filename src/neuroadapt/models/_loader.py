@@ -19,6 +19,7 @@ Not read: contacts, tendons, equality constraints, actuator dynamics, joint spri
 
 from __future__ import annotations
 
+import os
 import re
 from importlib import resources
 from pathlib import Path
@@ -47,7 +48,7 @@ def _resolve(path_or_name) -> Path:
         p = _data_dir() / f"{s}{suf}"
         if p.is_file():
             return Path(str(p))
-    p = Path(s).expanduser()
+    p = Path(os.path.expanduser(s))  # Path.expanduser raises on an unknown ~user
     if p.is_file():
         return p
     raise ScenarioError(f"model '{s}': neither a bundled model ({', '.join(available())}) nor a file")
