@@ -319,3 +319,9 @@ def test_uniform_between_zero_and_negative_zero():
     d = from_dict({"samples": 1, "controllers": ["pid"], "base": {"preset": "thesis-2link"},
                    "params": [{"path": "simulation.seed", "kind": "uniform", "low": 0.0, "high": -0.0}]})
     assert sampling.overrides(preset("thesis-2link"), d.params, 0, 0) == {"simulation.seed": 0.0}
+
+
+def test_an_unknown_home_folder_in_a_model_path_is_bad_input(tmp_path):
+    f = tmp_path / "tilde.toml"
+    f.write_text('[plant]\nkind = "chain"\nmodel = "~nosuchuser-neuroadapt/x.xml"\n')
+    refused("scenario", "check", str(f), needles=("plant.model", "neither a bundled model"))
