@@ -1,7 +1,7 @@
 """The closed loop on a serial chain (``plant.kind = "chain"``): the thesis arm read as a
 chain against its closed form, PID and the open-loop torque source on every bundled
 model (RK4 against solve_ivp), an independent integration of the thesis arm's numpy
-dynamics, per-joint vectors sized by the plant, the laws that refuse a chain, and the
+dynamics, per-joint vectors sized by the plant, the law that refuses a chain, and the
 hardware path (sampled data, sensors, actuator chain) on the Panda."""
 
 from __future__ import annotations
@@ -113,13 +113,12 @@ def test_vectors_of_the_wrong_length_are_refused_naming_the_length(field, value)
     assert field in msg and "7 entries" in msg, msg
 
 
-@pytest.mark.parametrize("kind", ["adaptive", "composite", "slnn", "mlnn", "state_feedback"])
-def test_model_based_and_network_laws_refuse_a_chain(kind):
+def test_the_one_link_state_feedback_refuses_a_chain():
     with pytest.raises(ScenarioError) as err:
-        na.preset("panda-track", controller=kind)
+        na.preset("panda-track", controller="state_feedback")
     msg = " ".join(str(err.value).split())
-    assert f"controller.kind = '{kind}' is not available for plant.kind = 'chain'" in msg
-    assert "allowed: pid, open_loop" in msg
+    assert "controller.kind = 'state_feedback' is not available for plant.kind = 'chain'" in msg
+    assert "allowed: pid, adaptive, composite, slnn, mlnn, open_loop" in msg
 
 
 def test_chain_fields_are_checked():

@@ -457,11 +457,9 @@ class Scenario(Config):
         kind = self.controller.kind
         if self.plant.kind not in ctl.PLANTS[kind]:
             allowed = ", ".join(k for k, p in ctl.PLANTS.items() if self.plant.kind in p)
-            why = (": its kernel is written for the thesis two-link arm and the one-link motor only "
-                   "(the model-based and network laws for n joints come with the controller registry)"
-                   if self.plant.kind == "chain" else "")
             raise ValueError(f"controller.kind = {kind!r} is not available for plant.kind = "
-                             f"{self.plant.kind!r}{why} (allowed: {allowed})")
+                             f"{self.plant.kind!r}: it runs on {', '.join(ctl.PLANTS[kind])} "
+                             f"(allowed: {allowed})")
         checks = [(f"reference.{k}", v) for k, v in self.reference.vectors()]
         checks += [("simulation.q0", self.simulation.q0), ("simulation.qd0", self.simulation.qd0)]
         c = self.controller

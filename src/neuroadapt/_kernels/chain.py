@@ -57,9 +57,12 @@ regressor column by column.
 Kernels: :func:`rnea`, :func:`bias`, :func:`mass_matrix` (CRBA), :func:`forward_dynamics`
 (CRBA + Cholesky; :func:`forward_dynamics_aba` is the articulated-body algorithm, measured
 against it and ≈ 3× slower at n = 7, kept as an independent check), :func:`regressor`
-(two-velocity), :func:`filter_regressors` (G θ = M q̇ and R θ = −Cᵀ q̇ + g + F for filtered
+(two-velocity), :func:`regressor_times` and :func:`regressor_transpose_times` (Y θ and
+Yᵀ y in O(n) after :func:`two_velocity_pass`, what the adaptive laws use instead of
+forming Y), :func:`filter_regressors` (G θ = M q̇ and R θ = −Cᵀ q̇ + g + F for filtered
 laws), :func:`forward_kinematics`, :func:`link_frames`;
-sizes :func:`n_joints`, :func:`n_theta`, :func:`work_size`; :func:`theta` (Python) reads θ.  The chain must be serial
+sizes :func:`n_joints`, :func:`n_theta`, :func:`work_size`; :func:`theta` (Python) and
+:func:`theta_into` (compiled) read θ.  The chain must be serial
 (parent of joint i is i − 1, as :func:`neuroadapt.models.load` guarantees): the regressors
 carry joint axes outward over i + 1 … n − 1.
 """
@@ -718,6 +721,131 @@ def regressor(pp, q, qd, qd_r, qdd_r, ws, Y):
         w = pp[b + 32]
         Y[i, 11 * n + i] = np.tanh(qd[i] / w) if w > 0.0 else np.sign(qd[i])
         Y[i, 12 * n + i] = qdd_r[i]
+
+
+@njit(cache=True, _nrt=False)
+def theta_into(pp, th):
+    """θ (13 n, the order of :func:`regressor`'s columns) into ``th``: the kernels'
+    :func:`theta`."""
+    n = int(pp[0])
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        th[10 * i] = pp[b + 17]
+        for k in range(9):
+            th[10 * i + 1 + k] = pp[b + 34 + k]
+        th[10 * n + i] = pp[b + 30]
+        th[11 * n + i] = pp[b + 31]
+        th[12 * n + i] = pp[b + 33]
+
+
+@njit(cache=True, _nrt=False)
+def two_velocity_pass(pp, q, qd, qd_r, qdd_r, ws):
+    """The outward pass of the two-velocity Newton–Euler recursion into ``ws``: the link
+    transforms, the velocities v (from q̇) and w (from q̇ᵣ) and the accelerations a (from
+    q̈ᵣ and gravity), which :func:`regressor_times` and :func:`regressor_transpose_times`
+    read (O(n))."""
+    _forward_pass(pp, q, qd, qd_r, qdd_r, 1.0, True, ws)
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _dry(pp, i, qdi):
+    """φ(q̇ᵢ) of the Coulomb column: tanh(q̇ᵢ / w) for a width w > 0, else sign(q̇ᵢ)."""
+    w = pp[HEADER + i * STRIDE + 32]
+    return np.tanh(qdi / w) if w > 0.0 else np.sign(qdi)
+
+
+@njit(cache=True, _nrt=False)
+def regressor_times(pp, th, qd, qdd_r, ws, out):
+    """out = Y(q, q̇, q̇ᵣ, q̈ᵣ) θ for any parameter vector ``th`` (13 n), without forming Y.
+
+    The inward pass of the two-velocity Newton–Euler recursion with link i's spatial
+    inertia built from th[10 i: 10 i + 10] (f_i = I_i a_i + ½(v_i ×* I_i w_i + w_i ×* I_i v_i),
+    τ_j = S_jᵀ Σ_{i≥j} X*_{j←i} f_i), plus th's friction and armature terms
+    f_v q̇ + f_c φ(q̇) + a q̈ᵣ: M̂ q̈ᵣ + Ĉ q̇ᵣ + ĝ + F̂ of the estimated model.  Reads the
+    pass :func:`two_velocity_pass` left in ``ws`` (same q̇, q̈ᵣ); O(n).
+    """
+    n = int(pp[0])
+    for i in range(n):
+        o = i * WL
+        t = 10 * i
+        I = (th[t + 4], th[t + 5], th[t + 6], th[t + 7], th[t + 8], th[t + 9])
+        nn, ff = _link_force(I, th[t], (th[t + 1], th[t + 2], th[t + 3]), _get3(ws, o + _A + 3),
+                             _get3(ws, o + _A), _get3(ws, o + _V), _get3(ws, o + _V + 3),
+                             _get3(ws, o + _W), _get3(ws, o + _W + 3))
+        _put3(ws, o + _F, nn)
+        _put3(ws, o + _F + 3, ff)
+    for i in range(n - 1, -1, -1):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        nn = _get3(ws, o + _F)
+        ff = _get3(ws, o + _F + 3)
+        u = _get3(pp, b + 2)
+        t = _dot(u, nn) if int(pp[b + 1]) == REVOLUTE else _dot(u, ff)
+        out[i] = t + th[10 * n + i] * qd[i] + th[11 * n + i] * _dry(pp, i, qd[i]) + th[12 * n + i] * qdd_r[i]
+        par = int(pp[b])
+        if par >= 0:
+            np_, fp = _force_out(ws, o, nn, ff)
+            op = par * WL + _F
+            _put3(ws, op, _add(_get3(ws, op), np_))
+            _put3(ws, op + 3, _add(_get3(ws, op + 3), fp))
+
+
+@njit(cache=True, _nrt=False, inline="always")
+def _inertia_gradient(ya, yl, xa, xl):
+    """∂(y · I x)/∂θ_link for the 10 link parameters (m, h, Ī): the spatial inertia's
+    bilinear form y · I x = m y_l·x_l + h·(x_l × y_a + y_l × x_a) + y_aᵀ Ī x_a."""
+    hv = _add(_cross(xl, ya), _cross(yl, xa))
+    return (_dot(yl, xl), hv[0], hv[1], hv[2],
+            ya[0] * xa[0], ya[0] * xa[1] + ya[1] * xa[0], ya[0] * xa[2] + ya[2] * xa[0],
+            ya[1] * xa[1], ya[1] * xa[2] + ya[2] * xa[1], ya[2] * xa[2])
+
+
+@njit(cache=True, _nrt=False)
+def regressor_transpose_times(pp, y, qd, qdd_r, ws, out):
+    """out = Yᵀ(q, q̇, q̇ᵣ, q̈ᵣ) y (13 n) for a joint-space vector ``y``, without forming Y.
+
+    yᵀ Y θ = Σ_i z_i · f_i(θ_i) with the motion vectors z_i = X_{i←i−1} z_{i−1} + S_i y_i
+    (one outward recursion, like a velocity with q̇ replaced by y), and f_i is linear in
+    θ_i, so link i's ten entries are ∂(z_i · f_i)/∂θ_i; with z · (v ×* F) = −(v × z) · F,
+    z · f = z · I a − ½ (v × z) · I w − ½ (w × z) · I v, three bilinear forms of the
+    spatial inertia (:func:`_inertia_gradient`).  The friction and armature entries are
+    y_i q̇_i, y_i φ(q̇_i), y_i q̈ᵣ,i.  Reads the pass :func:`two_velocity_pass` left in
+    ``ws``; O(n) (Niemeyer & Slotine 1991 compute the adaptation law recursively in the
+    same spirit).  Serial chains only (parent of i is i − 1).
+    """
+    n = int(pp[0])
+    za = (0.0, 0.0, 0.0)
+    zl = (0.0, 0.0, 0.0)
+    for i in range(n):
+        b = HEADER + i * STRIDE
+        o = i * WL
+        if i > 0:
+            za, zl = _motion_in(ws, o, za, zl)
+        su = _scale(y[i], _get3(pp, b + 2))
+        if int(pp[b + 1]) == REVOLUTE:
+            za = _add(za, su)
+        else:
+            zl = _add(zl, su)
+        om = _get3(ws, o + _V)
+        vl = _get3(ws, o + _V + 3)
+        omr = _get3(ws, o + _W)
+        wl = _get3(ws, o + _W + 3)
+        aa = _get3(ws, o + _A)
+        al = _get3(ws, o + _A + 3)
+        # v × z and w × z (motion cross products (ω × z_a, ω × z_l + v × z_a))
+        pa = _cross(om, za)
+        pl = _add(_cross(om, zl), _cross(vl, za))
+        qa = _cross(omr, za)
+        ql = _add(_cross(omr, zl), _cross(wl, za))
+        g1 = _inertia_gradient(za, zl, aa, al)
+        g2 = _inertia_gradient(pa, pl, omr, wl)
+        g3 = _inertia_gradient(qa, ql, om, vl)
+        t = 10 * i
+        for k in range(10):
+            out[t + k] = g1[k] - 0.5 * (g2[k] + g3[k])
+        out[10 * n + i] = y[i] * qd[i]
+        out[11 * n + i] = y[i] * _dry(pp, i, qd[i])
+        out[12 * n + i] = y[i] * qdd_r[i]
 
 
 @njit(cache=True, _nrt=False, inline="always")

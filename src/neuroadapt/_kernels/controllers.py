@@ -23,9 +23,9 @@ from __future__ import annotations
 
 from numba import njit
 
-from . import plants
+from . import chain, plants
 from .laws import adaptive, composite, mlnn, open_loop, pid, slnn, state_feedback
-from .laws._common import LEAK_NONE, LEAK_SIGMA, LEAK_SIGMA_E, logistic  # noqa: F401 (re-exported)
+from .laws._common import LEAK_NONE, LEAK_SIGMA, LEAK_SIGMA_E, chain_scratch, logistic  # noqa: F401 (re-exported)
 from .laws.mlnn import DERIV_LOGISTIC, DERIV_THESIS, activation_derivative  # noqa: F401 (re-exported)
 from .signals import E, E_DOT, R
 from .spectral import NORM_FROBENIUS, NORM_SPECTRAL  # noqa: F401 (re-exported)
@@ -46,14 +46,19 @@ COMPOSITE = composite.CODE
 def work_size(ckind, plant_kind, pp, cp):
     """Length of the laws' flat scratch ``work``."""
     n = plants.n_joints(plant_kind, pp)
-    p = plants.n_params(plant_kind)
     L = 0
     if ckind == SLNN:
         L = int(cp[int(cp[slnn.S_L])])
     elif ckind == MLNN:
         L = int(cp[int(cp[mlnn.S_L])])
     # an upper bound: the composite law's Y, G, R (3 n p) and ε (n), the neural input
-    # (1 + 5n), the MLNN's vectors (4 L + 2) and the spectral norm's scratch (≤ 3 L² + 3 L)
+    # (1 + 5n), the MLNN's vectors (4 L + 2) and the spectral norm's scratch (≤ 3 L² + 3 L);
+    # on a chain the laws' scratch (laws._common.chain_scratch, with the chain's work
+    # array) replaces Y, and the composite law's G, R (2 n p, p = 13 n) and ε (n) follow it
+    if plant_kind == plants.CHAIN:
+        p = chain.n_theta(pp)
+        return chain_scratch(pp) + 2 * n * p + 2 * n + (1 + 5 * n) + 4 * L + 2 + 3 * L * L + 3 * L
+    p = plants.n_params(plant_kind)
     return 3 * n * p + 2 * n + (1 + 5 * n) + 4 * L + 2 + 3 * L * L + 3 * L
 
 

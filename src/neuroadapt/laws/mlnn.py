@@ -44,7 +44,7 @@ class MLNN(Law):
     label = "Multilayer NN"
     colour = "#d55e00"
     equations = "(5.37)–(5.38), (5.44)–(5.45)"
-    plants = ("one_link", "two_link")
+    plants = ("one_link", "two_link", "chain")
     kernel = kernel
     gains = ("K", "c_v", "c_w")
     estimates = "f through Ŵᵀ σ(V̂ᵀ X)"

@@ -36,7 +36,7 @@ class SLNN(Law):
     label = "Single-layer NN"
     colour = "#0072b2"
     equations = "(5.16)–(5.17)"
-    plants = ("one_link", "two_link")
+    plants = ("one_link", "two_link", "chain")
     kernel = kernel
     gains = ("K",)
     estimates = "f through Ŵᵀ φ(X)"

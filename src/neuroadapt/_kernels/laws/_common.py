@@ -1,12 +1,21 @@
 """Pieces several law kernels share: the leakage, the logistic unit, the network input,
-the adaptive laws' regressor and the true rigid-body f for the estimation error."""
+the adaptive laws' regressor and the true rigid-body f for the estimation error.
+
+On a chain (``plants.CHAIN``) the adaptive laws never form the n × 13 n regressor: one
+two-velocity outward pass (:func:`chain_pass`) serves Y θ̂ (an inward Newton–Euler pass
+with the estimated parameters, :func:`..chain.regressor_times`), Yᵀ r (one outward
+recursion, :func:`..chain.regressor_transpose_times`) and the true f_rigid (the inward
+pass with the true θ, :func:`chain_f_rigid`), each O(n).  Their scratch is
+``work[o:o + chain_scratch(pp)]``: q̇_r (n), q̈_r (n), a joint vector (n), θ (13 n), then
+the chain's own work array.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
 
-from .. import plants
+from .. import chain, plants
 from ..signals import E, E_DOT, F_TRUE, Q_DES, Q_M, QD_DES, QD_M, QDD_DES
 
 LEAK_NONE = 0
@@ -76,13 +85,48 @@ def f_rigid(plant_kind, pp, sig, Y, yo):
 
 
 @njit(cache=True, _nrt=False)
+def chain_scratch(pp):
+    """Length of a chain law's scratch: q̇_r, q̈_r, a joint vector, θ (16 n), the chain's work."""
+    return 16 * chain.n_joints(pp) + chain.work_size(pp)
+
+
+@njit(cache=True, _nrt=False)
+def chain_pass(pp, alpha, sig, work, o):
+    """q̇_r = q̇_d − α e and q̈_r = q̈_d − α ė into work[o:o + n] and work[o + n:o + 2n],
+    then the chain's two-velocity pass at the measured (q, q̇) into its work array
+    work[o + 16 n:] (:func:`..chain.two_velocity_pass`)."""
+    n = sig.shape[1]
+    for j in range(n):
+        work[o + j] = sig[QD_DES, j] - alpha * sig[E, j]
+        work[o + n + j] = sig[QDD_DES, j] - alpha * sig[E_DOT, j]
+    chain.two_velocity_pass(pp, sig[Q_M], sig[QD_M], work[o:o + n], work[o + n:o + 2 * n], work[o + 16 * n:])
+
+
+@njit(cache=True, _nrt=False)
+def chain_f_rigid(pp, sig, work, o):
+    """f_rigid = −Y_SL θ = −(M q̈_r + C q̇_r + g + F(q̇)) with the chain's true θ, into
+    sig[F_TRUE], after :func:`chain_pass` at the same offset ``o``."""
+    n = sig.shape[1]
+    th = work[o + 3 * n:o + 16 * n]
+    chain.theta_into(pp, th)
+    chain.regressor_times(pp, th, sig[QD_M], work[o + n:o + 2 * n], work[o + 16 * n:], work[o + 2 * n:o + 3 * n])
+    for j in range(n):
+        sig[F_TRUE, j] = -work[o + 2 * n + j]
+
+
+@njit(cache=True, _nrt=False)
 def nn_prologue(plant_kind, pp, alpha, sig, c2, s2, work, record):
     """The neural laws' input X = work[0:1 + 5n], and (if ``record``) f_rigid = Y θ
-    into sig[F_TRUE] from the adaptive blocks' regressor, for the estimation error
-    f̂ − f.  Returns the offset of the first free entry of ``work``."""
+    into sig[F_TRUE] from the adaptive blocks' regressor (a chain: :func:`chain_f_rigid`),
+    for the estimation error f̂ − f.  Returns the offset of the first free entry of ``work``."""
     n = sig.shape[1]
     nin = 1 + 5 * n
     nn_input(sig, work, 0)
+    if plant_kind == plants.CHAIN:
+        if record:
+            chain_pass(pp, alpha, sig, work, nin)
+            chain_f_rigid(pp, sig, work, nin)
+        return nin + chain_scratch(pp)
     if record:
         regressor_control(plant_kind, sig, c2, s2, alpha, work, nin)
         f_rigid(plant_kind, pp, sig, work, nin)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from numba import njit
 
-from .. import plants
+from .. import chain, plants
 from ..layout import at, slots
 from ..signals import F_HAT, Q_M, QD_M, R, TAU
-from ._common import f_rigid, leakage, regressor_control
+from ._common import chain_f_rigid, chain_pass, chain_scratch, f_rigid, leakage, regressor_control
 
 CODE = 6
 PARAMS = ("K", "Gamma", "sigma", "leakage", "p_F", "Gamma_pe")
@@ -26,6 +26,8 @@ def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, recor
     ell = leakage(int(cp[at(cp, S_LEAK)]), cp[at(cp, S_SIGMA)], sig)
     pF = cp[at(cp, S_PF)]
     Gamma_p = cp[at(cp, S_GAMMA_PE)]
+    if plant_kind == plants.CHAIN:
+        return law_composite_chain(pp, alpha, K, Gamma, ell, pF, Gamma_p, sig, xv, xo, dxv, dxo, work, record)
     p = plants.n_params(plant_kind)
     # work: Y (n p), G (n p), R (n p), ε (n), as (n, p) row-major blocks
     Y0 = 0
@@ -57,6 +59,54 @@ def law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, recor
             acc += (work[Y0 + i * p + k] * sig[R, i] * Gamma
                     + Gamma_p * (work[G0 + i * p + k] + xv[h0 + i * p + k]) * work[e0 + i])
         dxv[dxo + k] = acc - Gamma * ell * xv[th0 + k]
+    for i in range(n):
+        for k in range(p):
+            c = i * p + k
+            dxv[dxo + p + c] = -pF * xv[h0 + c] - pF * work[G0 + c] + work[R0 + c]
+        dxv[dxo + p + n * p + i] = -pF * xv[tf0 + i] + sig[TAU, i]
+    return True
+
+
+@njit(cache=True, _nrt=False)
+def law_composite_chain(pp, alpha, K, Gamma, ell, pF, Gamma_p, sig, xv, xo, dxv, dxo, work, record):
+    """The law on a chain (θ of 13 n entries): Y θ̂ and Yᵀ r in O(n) as in the adaptive
+    law (Y = −Y_SL), the filter's G and R (n × 13 n, the chain's
+    :func:`..chain.filter_regressors`: G θ = M q̇, R θ = −Cᵀ q̇ + g + F) explicitly, since
+    the filtered regressor Φ_F = G + h is itself an n × 13 n state."""
+    n = sig.shape[1]
+    p = chain.n_theta(pp)
+    G0 = chain_scratch(pp)
+    R0 = G0 + n * p
+    e0 = R0 + n * p
+    th0 = xo
+    h0 = xo + p
+    tf0 = xo + p + n * p
+    chain_pass(pp, alpha, sig, work, 0)
+    if record:
+        chain_f_rigid(pp, sig, work, 0)
+    ws = work[16 * n:G0]
+    yth = work[2 * n:3 * n]
+    chain.regressor_times(pp, xv[th0:th0 + p], sig[QD_M], work[n:2 * n], ws, yth)
+    for i in range(n):
+        fh = -yth[i]
+        sig[F_HAT, i] = fh
+        sig[TAU, i] = -fh - K * sig[R, i]
+    # θ̂̇ starts as Y_SLᵀ r; the filter regressors then reuse the chain's work array
+    dth = dxv[dxo:dxo + p]
+    chain.regressor_transpose_times(pp, sig[R], sig[QD_M], work[n:2 * n], ws, dth)
+    G = work[G0:G0 + n * p].reshape((n, p))
+    Rr = work[R0:R0 + n * p].reshape((n, p))
+    chain.filter_regressors(pp, sig[Q_M], sig[QD_M], ws, G, Rr)
+    for i in range(n):
+        pred = 0.0
+        for k in range(p):
+            pred += (work[G0 + i * p + k] + xv[h0 + i * p + k]) * xv[th0 + k]
+        work[e0 + i] = xv[tf0 + i] - pred
+    for k in range(p):
+        acc = 0.0
+        for i in range(n):
+            acc += (work[G0 + i * p + k] + xv[h0 + i * p + k]) * work[e0 + i]
+        dth[k] = -Gamma * dth[k] + Gamma_p * acc - Gamma * ell * xv[th0 + k]
     for i in range(n):
         for k in range(p):
             c = i * p + k
