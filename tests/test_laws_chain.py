@@ -242,13 +242,24 @@ def test_every_law_runs_on_the_panda_preset(kind, variant):
 
 @pytest.mark.parametrize("kind", ["adaptive", "composite", "slnn", "mlnn"])
 def test_every_law_runs_on_the_ur5e_preset_from_the_command_line(kind, tmp_path):
-    env = {**os.environ}
     cmd = [sys.executable, "-m", "neuroadapt", "run", "ur5e-track", "--controller", kind,
            "--set", "simulation.horizon=0.05", "--json"]
-    out = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    out = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr
     m = json.loads(out.stdout)
     assert np.isfinite(m["max_e"]) and "rms_est_error" in m
+
+
+@pytest.mark.parametrize("kind", ["adaptive", "composite", "mlnn"])
+def test_sampled_data_laws_on_the_panda_hold_their_torque(kind):
+    """A 1 kHz digital controller (10 steps of dt): τ is held between samples."""
+    s = na.preset("panda-track", controller=kind, overrides={
+        "simulation.horizon": 0.05, "simulation.stride": 1, "controller.period": 1e-3})
+    res = na.simulate(s)
+    assert np.all(np.isfinite(res.q)) and np.all(np.isfinite(res.tau))
+    held = res.tau[:500].reshape(50, 10, 7)
+    np.testing.assert_array_equal(held, np.broadcast_to(held[:, :1], held.shape))
+    assert np.any(held[1:, 0] != held[:-1, 0])
 
 
 def test_state_feedback_still_refuses_a_chain():
