@@ -24,7 +24,7 @@ class Adaptive(Law):
     τ = −Y Φ̂ − K r, Φ̂̇ = Γ Yᵀ r − Γ σ Φ̂ (4.17)–(4.23) with Φ = [B, J].
     ℓ is the leakage: none (5.7), σ, or σ‖e‖ (the two-link block).  A chain: the same law
     with Y = −Y_SL(q, q̇, q̇_r, q̈_r) the chain's two-velocity regressor and θ̂ its 13 n
-    parameters (:attr:`neuroadapt.models.Chain.theta`, docs/conventions.md).
+    parameters (:attr:`neuroadapt.models.Chain.theta`, docs/conventions.md §4.5).
     """
 
     kind: Literal["adaptive"] = "adaptive"
