@@ -54,7 +54,7 @@ regressor column by column.
 
 θ (length 13 n): the 10 n link parameters, then f_v (n), f_c (n), armature (n).
 
-Kernels: :func:`rnea`, :func:`bias`, :func:`mass_matrix` (CRBA), :func:`forward_dynamics`
+Kernels: :func:`rnea`, :func:`bias`, :func:`gravity`, :func:`mass_matrix` (CRBA), :func:`forward_dynamics`
 (CRBA + Cholesky; :func:`forward_dynamics_aba` is the articulated-body algorithm, measured
 against it and ≈ 3× slower at n = 7, kept as an independent check), :func:`regressor`
 (two-velocity), :func:`filter_regressors` (G θ = M q̇ and R θ = −Cᵀ q̇ + g + F for filtered
@@ -422,6 +422,16 @@ def _bias_parts(pp, q, qd, gscale, fric, ws, out):
 def bias(pp, q, qd, ws, out):
     """Bias b(q, q̇) = C(q, q̇) q̇ + g(q) + F(q̇): the RNEA at q̈ = 0."""
     _bias_parts(pp, q, qd, 1.0, True, ws, out)
+
+
+@njit(cache=True, _nrt=False)
+def gravity(pp, q, ws, out):
+    """Gravity torque g(q): the RNEA at q̇ = q̈ = 0 without friction (which is zero at
+    q̇ = 0 anyway)."""
+    _zero_tail(pp, ws)
+    n = int(pp[0])
+    z = ws[(WL + 120) * n + n * n + n:(WL + 120) * n + n * n + 2 * n]
+    _newton_euler(pp, q, z, z, 1.0, False, ws, out)
 
 
 @njit(cache=True, _nrt=False)

@@ -24,7 +24,7 @@ from __future__ import annotations
 from numba import njit
 
 from . import plants
-from .laws import adaptive, composite, mlnn, open_loop, pid, slnn, state_feedback
+from .laws import adaptive, composite, computed_torque, mlnn, open_loop, pd_gravity, pid, slnn, state_feedback
 from .laws._common import LEAK_NONE, LEAK_SIGMA, LEAK_SIGMA_E, logistic  # noqa: F401 (re-exported)
 from .laws.mlnn import DERIV_LOGISTIC, DERIV_THESIS, activation_derivative  # noqa: F401 (re-exported)
 from .signals import E, E_DOT, R
@@ -37,6 +37,8 @@ ADAPTIVE = adaptive.CODE
 SLNN = slnn.CODE
 MLNN = mlnn.CODE
 COMPOSITE = composite.CODE
+COMPUTED_TORQUE = computed_torque.CODE
+PD_GRAVITY = pd_gravity.CODE
 
 # ``warm`` carries values from one evaluation to the next: the warm start of the
 # spectral-norm iteration (:mod:`.spectral`).
@@ -54,7 +56,11 @@ def work_size(ckind, plant_kind, pp, cp):
         L = int(cp[int(cp[mlnn.S_L])])
     # an upper bound: the composite law's Y, G, R (3 n p) and ε (n), the neural input
     # (1 + 5n), the MLNN's vectors (4 L + 2) and the spectral norm's scratch (≤ 3 L² + 3 L)
-    return 3 * n * p + 2 * n + (1 + 5 * n) + 4 * L + 2 + 3 * L * L + 3 * L
+    size = 3 * n * p + 2 * n + (1 + 5 * n) + 4 * L + 2 + 3 * L * L + 3 * L
+    if ckind == COMPUTED_TORQUE or ckind == PD_GRAVITY:
+        # the model-based laws: the commanded acceleration (n) and the model's dynamics work
+        size = max(size, n + plants.work_size(plant_kind, pp))
+    return size
 
 
 @njit(cache=True)
@@ -88,4 +94,8 @@ def law(ckind, plant_kind, pp, cp, t, sig, c2, s2, xv, xo, dxv, dxo, work, warm,
         return composite.law_composite(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record)
     if ckind == STATE_FEEDBACK:
         return state_feedback.law_state_feedback(cp, sig)
+    if ckind == COMPUTED_TORQUE:
+        return computed_torque.law_computed_torque(plant_kind, cp, sig, work)
+    if ckind == PD_GRAVITY:
+        return pd_gravity.law_pd_gravity(plant_kind, cp, sig, work)
     return open_loop.law_open_loop(cp, t, sig)

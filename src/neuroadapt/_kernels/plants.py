@@ -3,8 +3,9 @@
 Every plant is ``M(q) q̈ + b(q, q̇) = τ_in`` with the bias b = C(q, q̇) q̇ + g(q) +
 friction, on flat arrays, n a run-time value (:func:`n_joints`):
 
-* :func:`mass_matrix` M(q), :func:`bias` b(q, q̇), :func:`inverse_dynamics`
-  τ = M q̈ + b, :func:`forward_dynamics` q̈ = M⁻¹ (τ − b), each with a caller-owned
+* :func:`mass_matrix` M(q), :func:`bias` b(q, q̇), :func:`gravity` g(q),
+  :func:`inverse_dynamics` τ = M q̈ + b (the model-based laws' one pass: RNEA for a
+  chain, no M formed), :func:`forward_dynamics` q̈ = M⁻¹ (τ − b), each with a caller-owned
   work array ``ws`` of length :func:`work_size`; none allocates (``_nrt=False``).
 
 Plant kinds and their parameter arrays ``pp``:
@@ -149,6 +150,17 @@ def inverse_dynamics(kind, pp, q, qd, qdd, ws, out):
     c2 = np.cos(q[1])
     out[0] += (pp[0] + 2.0 * pp[1] * c2) * qdd[0] + (pp[2] + pp[1] * c2) * qdd[1]
     out[1] += (pp[2] + pp[1] * c2) * qdd[0] + pp[2] * qdd[1]
+
+
+@njit(cache=True, _nrt=False)
+def gravity(kind, pp, q, ws, out):
+    """Gravity torque g(q) into ``out``: the RNEA at q̇ = q̈ = 0 for a chain; zero for
+    the closed forms (the thesis arm moves in the horizontal plane, the motor has none)."""
+    if kind == CHAIN:
+        chain.gravity(pp, q, ws, out)
+        return
+    for j in range(n_joints(kind, pp)):
+        out[j] = 0.0
 
 
 @njit(cache=True, _nrt=False)
