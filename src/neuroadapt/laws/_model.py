@@ -2,7 +2,7 @@
 of the plant, perturbed by ``controller.model_error``, and per-joint PD gains.
 
 The model is the scenario's plant with its inertial parameters multiplied by one factor
-s = ``model_error`` (1: the exact model; docs/conventions.md §5.7):
+s = ``model_error`` (1: the exact model; docs/conventions.md §4.5):
 
 * chain: every link's 10 inertial parameters — mass m, first moment h = m c and inertia
   Ī (the payload, merged into the last link, included).  The centres of mass c are kept,
@@ -53,7 +53,7 @@ class ModelBased(Law):
     omega_n: PosFloat = Field(10.0, description="Natural frequency ω_n [rad/s] of the default gains.")
     zeta: PosFloat = Field(1.0, description="Damping ratio ζ of the default gains (1: critically damped).")
     model_error: PosFloat = Field(1.0, description="Factor on the model's inertial parameters "
-                                                   "(1: the exact model; docs/conventions.md §5.7).")
+                                                   "(1: the exact model; docs/conventions.md §4.5).")
 
     #: effort matching scales K_p and K_d where given, and ω_n (which sets those not given)
     gains = ("kp", "kd", "omega_n")

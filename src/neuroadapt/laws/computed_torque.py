@@ -17,7 +17,7 @@ class ComputedTorque(ModelBased):
     exact model (``model_error = 1``) and no deadzone the closed loop is ë + K_d ė + K_p e = 0
     on every joint: by default K_p = ω_n², K_d = 2 ζ ω_n (ζ = 1, critically damped: e(t) =
     (e₀ + (ė₀ + ω_n e₀) t) e^{−ω_n t}).  M̂, b̂ are those of the law's own model, the plant
-    with its inertial parameters scaled by ``model_error`` (docs/conventions.md §5.7); the law
+    with its inertial parameters scaled by ``model_error`` (docs/conventions.md §4.5); the law
     evaluates M̂ a + b̂ in one inverse-dynamics pass (RNEA on a chain).  It does not
     compensate the deadzone and has no estimate.
     """

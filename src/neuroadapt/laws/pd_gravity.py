@@ -19,7 +19,7 @@ class PDGravity(ModelBased):
     Takegaki & Arimoto (1981); Spong, Hutchinson & Vidyasagar (2006), §8.2.  With the exact
     gravity a set point q* is reached with no steady-state error for any K_p, K_d > 0, where
     plain PD (``pid`` with K_i = 0) rests at e = −K_p⁻¹ g(q* + e).  ĝ is the gravity torque of
-    the law's model (``model_error`` scales it, docs/conventions.md §5.7).  On the horizontal
+    the law's model (``model_error`` scales it, docs/conventions.md §4.5).  On the horizontal
     thesis arm and the one-link motor ĝ = 0 and the law is plain PD.  Default gains:
     K_p,j = ω_n² M̂_jj(q₀), K_d,j = 2 ζ ω_n M̂_jj(q₀) (each joint alone, the others held,
     at the model's inertia at the initial pose).  No estimate.
