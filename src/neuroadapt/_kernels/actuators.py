@@ -265,11 +265,43 @@ def apply_rows(ap, sig, tau_row, u_row, tau_in_row, dp_row, dm_row, hs, commit):
     """
     n = sig.shape[1]
     step = int(hs[0])
-    for j in range(n):
-        sig[u_row, j], sig[tau_in_row, j] = joint_step(ap, j, n, sig[tau_row, j], sig[dp_row, j],
-                                                       sig[dm_row, j], hs, step, commit)
+    if is_identity(ap):
+        # no deadzone, no inverse, no element: u = τ_in = τ (as the deadzone (3.1) with
+        # zero widths gives it: a zero of either sign comes out as +0.0)
+        for j in range(n):
+            tau = sig[tau_row, j]
+            sig[u_row, j] = tau
+            sig[tau_in_row, j] = tau if tau != 0.0 else 0.0
+    else:
+        # :func:`joint_step` element by element over the joints (each element's kind is
+        # read once; every (element, joint) pair computes what it computes there)
+        inv = ap[1] != 0.0
+        for j in range(n):
+            tau = sig[tau_row, j]
+            u = inverse_deadzone(tau, ap[HEAD + B_DBAR_PLUS * n + j], ap[HEAD + B_DBAR_MINUS * n + j]) if inv else tau
+            sig[u_row, j] = u
+            sig[tau_in_row, j] = u  # the chain's signal, until the deadzone
+        c0 = int(ap[CHAIN_AT])
+        i = c0 + 1
+        for _ in range(int(ap[c0])):
+            if int(ap[i]) == EL_SATURATION:
+                for j in range(n):
+                    sig[tau_in_row, j] = saturation(sig[tau_in_row, j], ap[i + 3 + j])
+            else:
+                for j in range(n):
+                    sig[tau_in_row, j] = chain_element(ap, i, j, n, sig[tau_in_row, j], hs, step, commit)
+            i += 3 + int(ap[i + 2])
+        for j in range(n):
+            sig[tau_in_row, j] = deadzone(sig[tau_in_row, j], sig[dp_row, j], sig[dm_row, j])
     if commit:
         hs[0] = step + 1
+
+
+@njit(cache=True, _nrt=False, inline='always')
+def is_identity(ap):
+    """True if the actuator passes τ through unchanged: no deadzone profile, no inverse
+    deadzone and an empty chain."""
+    return int(ap[0]) == DZ_NONE and ap[1] == 0.0 and int(ap[int(ap[CHAIN_AT])]) == 0
 
 
 @njit(cache=True, _nrt=False, inline='always')

@@ -60,7 +60,7 @@ def copy_time_signals(src, dst):
 
 
 @njit(cache=True, _nrt=False, inline='always')
-def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pws, commit, record):
+def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pws, commit, record, held=False):
     """ẋ = f(t, x) of the closed loop; returns True if the law has an estimate f̂.
 
     ``sig`` must hold the time signals at t (:func:`time_signals`); the rest of the
@@ -71,6 +71,8 @@ def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pw
     which advances the actuator chain's discrete states.  ``record``: the signals are
     kept, so the record-only ones (the true f) are computed too.  ``pws``: the plant's
     work array (:func:`.plants.work_size`).  n, the number of joints, is ``sig.shape[1]``.
+    ``held``: τ, u and τ_in in ``sig`` are this instant's already (a law of t alone,
+    evaluated at this t by the previous stage), so the law and the actuator are skipped.
     """
     n = sig.shape[1]
     for j in range(n):
@@ -79,12 +81,15 @@ def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pw
         sig[E, j] = x[j] - sig[Q_DES, j]
         sig[E_DOT, j] = x[n + j] - sig[QD_DES, j]
     c2, s2 = plants.trig(plant_kind, x[n - 1])
-    if sampled.period_steps(sp) > 0:
+    if held:
+        has_est = False
+    elif sampled.period_steps(sp) > 0:
         has_est = sampled.held(cp, sp, hs, sig, dx, 2 * n)
     else:
         has_est = controllers.law(ckind, plant_kind, pp, cp, t, sig, c2, s2, x, 2 * n, dx, 2 * n,
                                   work, warm, record)
-    actuators.apply_rows(ap, sig, TAU, U, TAU_IN, D_PLUS, D_MINUS, hs, commit)
+    if not held:
+        actuators.apply_rows(ap, sig, TAU, U, TAU_IN, D_PLUS, D_MINUS, hs, commit)
     plants.accel_into(plant_kind, pp, c2, s2, x, sig[TAU_IN], pws, dx)
     for j in range(n):
         dx[j] = x[n + j]
@@ -205,6 +210,11 @@ def steps(k_first, k_last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, strid
     k3 = kb[2 * nx:3 * nx]
     k4 = kb[3 * nx:4 * nx]
     h2 = 0.5 * dt
+    # a law of t alone (the open-loop torque source, continuous): it reads no reference
+    # and its stage-3 τ, u, τ_in are stage 2's (same t; the actuator's discrete states
+    # only change on the first stage), so t + h/2 needs the widths only and stage 3
+    # skips the law and the actuator
+    time_only = ckind == controllers.OPEN_LOOP and sampled.period_steps(sp) == 0
     i_rec = (k_first + stride - 1) // stride  # the next recorded sample, at step k_rec
     k_rec = i_rec * stride
     for k in range(k_first, k_last + 1):
@@ -217,7 +227,10 @@ def steps(k_first, k_last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, strid
                 kout = k1
                 sg = sig
             elif stage == 1:
-                time_signals(rp, ap, t + h2, n, sig_h)
+                if time_only:
+                    actuators.widths_into(ap, t + h2, n, sig_h, D_PLUS, D_MINUS)
+                else:
+                    time_signals(rp, ap, t + h2, n, sig_h)
                 time_signals(rp, ap, t_next, n, sig_e)
                 for i in range(nx):
                     xs[i] = x[i] + h2 * k1[i]
@@ -237,7 +250,8 @@ def steps(k_first, k_last, plant_kind, pp, ap, rp, ckind, cp, dt, n_steps, strid
                 sg = sig_e
             # the first stage commits the actuator chain's step and is recorded
             first = stage == 0
-            rhs(ts, xin, kout, sg, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pws, first, first)
+            rhs(ts, xin, kout, sg, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pws, first, first,
+                time_only and stage == 2)
             if first:
                 accumulate(acc, sig, u_prev, k, n_steps, dt, ap)
                 for j in range(n):

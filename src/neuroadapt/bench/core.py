@@ -323,6 +323,9 @@ def run_bench(short: bool = False, reps: int | None = None, cases: tuple[str, ..
         from .chain import run_chain_bench
 
         res["chain"] = run_chain_bench(short=short, reps=cfg["reps"], log=log)
+        from .chain_laws import run_law_bench
+
+        res["chain_laws"] = run_law_bench(short=short, reps=cfg["reps"], log=log)
         if not short:
             res["warm_start"] = _warm_start(log)
     res["targets"] = {f"{c} vs {i}": {"target": t, "measured": res["cases"][c]["impls"][i]["ratio_to_neuroadapt"],
@@ -367,6 +370,10 @@ def markdown(res: dict) -> str:
         from .chain import markdown as chain_markdown
 
         lines += ["", chain_markdown(res["chain"])]
+    if "chain_laws" in res:
+        from .chain_laws import markdown as laws_markdown
+
+        lines += ["", laws_markdown(res["chain_laws"])]
     if "warm_start" in res:
         w = res["warm_start"]
         lines += ["", "Warm start (`neuroadapt run thesis-2link --json`, new process): "
