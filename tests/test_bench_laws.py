@@ -123,3 +123,64 @@ def test_disagreeing_baseline_is_an_error(monkeypatch):
     monkeypatch.setattr(cl._Loop, "law", wrong)
     with pytest.raises(Disagreement, match="pid: pinocchio-rk4"):
         cl.run_law_bench(short=True, reps=1, laws=("pid",))
+
+
+def _as_law(kind, params, states, n_states):
+    """The PID preset's numpy loop switched to another law (what neuroadapt's scenario
+    of that kind will give the baselines once it exists on a chain)."""
+    from types import SimpleNamespace
+
+    loop = cl._Loop(cl.scenario("pid", 0.01), None)
+    loop.kind, loop.c, loop.states = kind, SimpleNamespace(alpha=2.0, **params), states
+    loop.x0 = np.concatenate([loop.x0[:14], np.zeros(n_states)])
+    return loop
+
+
+def test_computed_torque_baselines_decay_as_designed(panda):
+    """Exact model, actuator passing τ through: e'' + K_d e' + K_p e = 0 on every joint, in the
+    Pinocchio RK4 loop (to RK4's accuracy) and in MuJoCo's Euler step (to its O(dt))."""
+    kp, kd = np.full(7, 100.0), np.full(7, 20.0)  # critically damped, ω_n = 10 rad/s
+    loop = _as_law("computed_torque", {"kp": kp, "kd": kd}, {}, 0)
+    loop.inverse, loop.u_max = False, None
+    loop.dp = [np.zeros(7)] * 4  # zero widths: the deadzone passes u through
+    loop.dm = [np.zeros(7)] * 4
+    loop.x0[7:14] = 0.1  # start off the path: e(0) = q0 − q_d(0), ė(0) = 0.1 − q̇_d(0)
+    dt, N = 1e-3, 100
+    q_d, qd_d, _ = loop.reference(0.0)
+    e0, ed0 = loop.x0[:7] - q_d, loop.x0[7:14] - qd_d
+    T = N * dt  # critically damped: e(t) = (e0 + (ed0 + 10 e0) t) exp(−10 t)
+    want = (e0 + (ed0 + 10 * e0) * T) * np.exp(-10 * T)
+    loop.dyn = cl._Pinocchio(panda)
+    x, _ = cl.pinocchio_rk4(loop, dt, N)
+    np.testing.assert_allclose(x[:7] - loop.reference(T)[0], want, atol=1e-9)
+    # semi-implicit Euler with the law held over each step: first order, ≈ 2 % at dt = 1e-3
+    x, _ = cl.mujoco_run(loop, panda.source, loop.x0, dt / 10, 10 * N)
+    np.testing.assert_allclose(x[:7] - loop.reference(T)[0], want, atol=5e-3 * np.abs(want).max())
+
+
+@pytest.mark.parametrize("kind", ["adaptive", "mlnn"])
+def test_state_laws_run_in_both_baselines(panda, kind):
+    """The adaptive and MLNN baselines run their states through both loops; with Γ = 0 the
+    adaptive law is the PD law τ = −K r (θ̂ stays 0) and the RK4 loop's states stay put."""
+    n = 7
+    if kind == "adaptive":
+        p = {"K": 5.0, "Gamma": 10.0, "sigma": 0.1, "leakage": "sigma_e"}
+        states, size = {"theta_hat": (14, (13 * n,))}, 13 * n
+    else:
+        p = {"L": 10, "K": 5.0, "Gamma_w": 10.0, "Gamma_v": 10.0, "sigma_w": 0.1, "sigma_v": 0.1,
+             "c_v": 5.0, "v_bar": 2.0, "c_w": 5.0, "w_bar": 3.0}
+        states, size = {"W_hat": (14, (11, n)), "V_hat": (14 + 11 * n, (1 + 5 * n, 10))}, 11 * n + 360
+    loop = _as_law(kind, p, states, size)
+    loop.dyn = cl._Pinocchio(panda)
+    x, ise = cl.pinocchio_rk4(loop, 1e-4, 20)
+    assert x.shape == (14 + size,) and np.all(np.isfinite(x)) and ise > 0 and np.any(x[14:] != 0)
+    x2, _ = cl.mujoco_run(loop, panda.source, loop.x0, 1e-4, 20, loop.dyn if kind == "adaptive" else None)
+    assert np.all(np.isfinite(x2)) and np.any(x2[14:] != 0)
+    if kind == "adaptive":
+        frozen = _as_law(kind, {**p, "Gamma": 0.0}, states, size)
+        frozen.dyn = loop.dyn
+        q, qd = frozen.x0[:7] + 0.01, frozen.x0[7:14] - 0.02
+        q_d, qd_d, _ = frozen.reference(0.3)
+        tau, dx = frozen.law(0.3, q, qd, frozen.x0[14:])
+        np.testing.assert_allclose(tau, -5.0 * ((qd - qd_d) + 2.0 * (q - q_d)), rtol=1e-14)
+        assert not np.any(dx)
