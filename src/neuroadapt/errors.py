@@ -192,6 +192,17 @@ class ScenarioError(ValueError):
         return cls(f"invalid {what}:\n  " + "\n  ".join(lines), problems)
 
 
+class UserCodeError(ScenarioError):
+    """The user's own code (``controller.kind = "python"``) failed: it raised an exception
+    or returned something that is not a torque.  The message names the callable and the
+    time; ``user_traceback`` is the traceback of the user's exception (their frames only,
+    shown by the command line), or None for a bad return."""
+
+    def __init__(self, message: str, user_traceback: str | None = None):
+        super().__init__(message)
+        self.user_traceback = user_traceback
+
+
 class SimulationDiverged(RuntimeError):
     """The closed loop left the finite / bounded region.  Carries the time and state."""
 

@@ -39,6 +39,7 @@ class Assembled:
     info: dict = field(default_factory=dict)
     sp: np.ndarray | None = None  # sampled-data parameters (neuroadapt.sensors.pack_hardware)
     hs: np.ndarray | None = None  # initial hardware state; integrate a copy
+    call: object | None = None  # a law in Python: run by neuroadapt.python_loop, not the compiled loop
 
 
 def assemble(s: Scenario) -> Assembled:
@@ -58,7 +59,7 @@ def assemble(s: Scenario) -> Assembled:
     sp, hs = pack_hardware(s, packed.x0.size)
     ap = s.actuator.pack(n, s.simulation.horizon, s.simulation.dt, s.plant.effort_limits)
     return Assembled(s.plant.code, s.plant.pack(), ap, rp,
-                     packed.code, packed.params, x0, n, states, info, sp, hs)
+                     packed.code, packed.params, x0, n, states, info, sp, hs, packed.call)
 
 
 @dataclass(frozen=True)
@@ -222,6 +223,10 @@ def saturation_limit(s: Scenario) -> np.ndarray | None:
 
 
 def _rk4(s: Scenario, a: Assembled):
+    if a.call is not None:  # a law written in Python: its own sample loop around the compiled steps
+        from . import python_loop
+
+        return python_loop.run(s, a)
     sim = s.simulation
     N = sim.n_steps
     n_rec = N // sim.stride + 1
@@ -458,7 +463,8 @@ def simulate_batch(scenarios: list[Scenario]) -> list[BatchItem]:
     Scenarios of one structure (plant kind, controller kind, state size) run together
     in one compiled call that spreads them over all cores (numba ``prange``, see
     :func:`neuroadapt._kernels.loop.integrate_batch`); mixed lists are grouped, and
-    the items come back in input order.  ``solve_ivp`` scenarios run one by one.
+    the items come back in input order.  ``solve_ivp`` scenarios and laws written in Python (``controller.kind = "python"``)
+    run one by one.
 
     A diverging scenario is reported in its own item; the others are unaffected.
     A batch records no time series, so its memory does not grow with the horizon; a
@@ -479,6 +485,12 @@ def simulate_batch(scenarios: list[Scenario]) -> list[BatchItem]:
                 out[i] = BatchItem("diverged", {}, err.t, str(err))
             continue
         a = assemble(s)
+        if a.call is not None:  # a law written in Python runs alone (neuroadapt.python_loop)
+            try:
+                out[i] = BatchItem("ok", simulate(s).metrics)
+            except SimulationDiverged as err:
+                out[i] = BatchItem("diverged", {}, err.t, str(err))
+            continue
         packed[i] = (s, a)
         groups.setdefault((a.plant, a.ckind, a.x0.size, a.n), []).append(i)
     for idx in groups.values():

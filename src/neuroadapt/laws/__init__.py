@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from ._law import Context, Law, Packed
 from ._registry import get, laws, register
-from . import pid, state_feedback, adaptive, composite, slnn, mlnn, open_loop  # noqa: E402,F401  (registration order)
+from . import pid, state_feedback, adaptive, composite, slnn, mlnn, open_loop, python  # noqa: E402,F401  (registration order)
 
 __all__ = ["Context", "Law", "Packed", "available", "get", "laws", "register"]
 

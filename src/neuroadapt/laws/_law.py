@@ -37,6 +37,9 @@ class Packed:
     x0: np.ndarray
     states: dict[str, tuple[int, tuple[int, ...]]]  # name -> (offset, shape)
     info: dict | None = None
+    #: A law written in Python (:mod:`neuroadapt.laws.python`): what the Python sample loop
+    #: calls (:mod:`neuroadapt.python_loop`); None for a compiled law.
+    call: Any = None
 
 
 @dataclass(frozen=True)
