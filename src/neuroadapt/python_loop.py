@@ -45,7 +45,7 @@ def _torque(out, n: int, call: Call, t: float, state):
     except (TypeError, ValueError):
         tau = None
     if tau is None or tau.shape != (n,) or not np.isfinite(tau).all():
-        what = (f"{type(out).__name__} {_short(out)}" if tau is None else
+        what = (f"{type(out).__name__} {_short(out)}" if tau is None or tau.ndim == 0 else
                 f"shape {tau.shape}" if tau.shape != (n,) else f"non-finite τ = {np.array2string(tau, precision=4)}")
         raise UserCodeError(f"controller.callable {call.name!r} returned {what} at t = {t:.6g} s; it must return "
                             f"τ, {n} finite numbers (one per joint) [N m], or a pair (τ, new_state)")

@@ -208,7 +208,10 @@ class Plan:
     def payload(self) -> dict:
         """Everything a worker needs, as plain data (for any process or machine)."""
         d = self.definition
+        from .laws.python import code_allowed
+
         return {"seed": d.seed, "chunk_size": d.chunk_size, "samples": d.samples, "kernels": _source_hash(),
+                "allow_code": code_allowed(),  # the driver's: a worker runs the code it may run
                 "params": [p.model_dump(mode="json") for p in d.params],
                 "controllers": [{"label": c.name, "kind": c.kind,
                                  "variant": getattr(self.bases[c.name].controller, "variant", None)}
@@ -329,6 +332,10 @@ def run_chunk(payload: dict, k: int) -> list[dict]:
     if payload["kernels"] != _source_hash():
         raise RuntimeError(f"this worker's neuroadapt kernels ({_source_hash()}) differ from the driver's "
                            f"({payload['kernels']}); install the same neuroadapt on every worker")
+    if not payload.get("allow_code", True):
+        from .laws.python import set_code_allowed
+
+        set_code_allowed(False)
     params = _ADAPTER.validate_python(payload["params"])
     bases = {name: Scenario.from_dict(b) for name, b in payload["bases"].items()}
     cs = payload["chunk_size"]

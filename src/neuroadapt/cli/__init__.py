@@ -44,9 +44,11 @@ def main() -> None:
     """The ``neuroadapt`` command.  Bad input and divergence have their own messages and
     exit codes (2, 3) in each command; anything else is a bug, reported here in one line
     with exit code 1 (``NEUROADAPT_DEBUG=1`` shows the traceback instead)."""
+    from ..laws.python import set_code_allowed
     from ._common import terminate_as_exit
 
     terminate_as_exit()
+    set_code_allowed(False)  # no code a scenario names is run unless a command gets --allow-code
     try:
         app()
     except Exception as err:  # the safety net: no command relies on it

@@ -84,6 +84,9 @@ def handle_errors() -> Iterator[None]:
     try:
         yield
     except ScenarioError as err:
+        tb = getattr(err, "user_traceback", None)  # the user's own code failed: show where
+        if tb:
+            err_console.print(shown(tb), highlight=False, soft_wrap=True)
         err_console.print(f"[bold red]error:[/] {shown(err)}", highlight=False, soft_wrap=True)
         raise typer.Exit(EXIT_BAD_INPUT) from None
     except SimulationDiverged as err:
@@ -110,6 +113,28 @@ ForceOpt = Annotated[bool, typer.Option(
                     "did not write, never a file).")]
 
 
+#: ``--allow-code``: the option of every command that runs scenarios (a scenario may name a
+#: Python controller, ``controller.kind = "python"``, which running it imports and runs).
+AllowCodeOpt = Annotated[bool, typer.Option(
+    "--allow-code", help="Run scenarios whose controller.callable names Python code (controller.kind = "
+                         "\"python\"): it is imported and run with your rights. Only for files you trust.")]
+
+
+def allow_code(allowed: bool) -> None:
+    """Let this command import the code a scenario names, or not (the command line's
+    default: not; docs/security.md).  Every command that runs scenarios calls it first;
+    the process's earlier policy (the API's: allowed) comes back when the command ends."""
+    import click
+
+    from ..laws.python import code_allowed, set_code_allowed
+
+    before = code_allowed()
+    set_code_allowed(allowed)
+    ctx = click.get_current_context(silent=True)
+    if ctx is not None:
+        ctx.call_on_close(lambda: set_code_allowed(before))
+
+
 def terminate_as_exit() -> None:
     """Make SIGTERM raise :class:`SystemExit` (exit code 143), so that a terminated
     command cleans up (temporary folders, workers) as it does on Ctrl-C."""
@@ -128,5 +153,5 @@ def echo_error(message: str, code: int = EXIT_BAD_INPUT) -> None:
     raise typer.Exit(code)
 
 
-__all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "ForceOpt", "console", "echo_error", "err_console",
+__all__ = ["AllowCodeOpt", "allow_code", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "ForceOpt", "console", "echo_error", "err_console",
            "handle_errors", "load_scenario", "output_dir", "parse_sets", "parse_value", "shown", "terminate_as_exit"]

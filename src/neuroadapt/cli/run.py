@@ -18,7 +18,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from ._common import (ForceOpt, console, echo_error, err_console, handle_errors, load_scenario, output_dir,
+from ._common import (AllowCodeOpt, ForceOpt, allow_code, console, echo_error, err_console, handle_errors, load_scenario, output_dir,
                       parse_sets, shown)
 
 SetOpt = Annotated[Optional[list[str]], typer.Option(
@@ -73,11 +73,13 @@ def _scenario(spec: str, controller: str | None, variant: str | None, sets: list
 def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None, force: ForceOpt = False,
         as_json: Annotated[bool, typer.Option("--json", help="Print the metrics as one JSON object.")] = False,
         controller: Annotated[Optional[str], typer.Option(help="Replace the controller kind.")] = None,
-        variant: Annotated[Optional[str], typer.Option(help="thesis or corrected (slnn, mlnn).")] = None) -> None:
+        variant: Annotated[Optional[str], typer.Option(help="thesis or corrected (slnn, mlnn).")] = None,
+        code: AllowCodeOpt = False) -> None:
     """Simulate one scenario and report its metrics (and, with --out, write its files)."""
     from ..io import metrics_json
     from ..simulate import simulate
 
+    allow_code(code)
     with handle_errors():
         s = _scenario(spec, controller, variant, sets)
         with _writing(out, "run", force) as tmp:
@@ -111,8 +113,10 @@ def compare(spec: SpecArg,
             match_effort: Annotated[Optional[float], typer.Option(
                 "--match-effort", metavar="RMS_TAU",
                 help="First scale each controller's feedback gains so its RMS torque is RMS_TAU [N m].")] = None,
-            as_json: Annotated[bool, typer.Option("--json", help="Print the table as one JSON object.")] = False) -> None:
+            as_json: Annotated[bool, typer.Option("--json", help="Print the table as one JSON object.")] = False,
+            code: AllowCodeOpt = False) -> None:
     """Run the same scenario under several controllers and tabulate error and effort."""
+    allow_code(code)
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from ..comparison import compare as _compare

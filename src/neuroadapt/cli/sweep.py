@@ -13,7 +13,7 @@ from typing import Annotated, Optional
 import typer
 from typer.core import TyperGroup
 
-from ._common import EXIT_BAD_INPUT, console, err_console, handle_errors, shown
+from ._common import EXIT_BAD_INPUT, AllowCodeOpt, allow_code, console, err_console, handle_errors, shown
 
 
 class _DefaultRun(TyperGroup):
@@ -40,10 +40,12 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
         workers: Annotated[Optional[int], typer.Option(
             help="Local worker processes (default 1: simulate_batch uses the cores), or the "
                  "LocalCluster size for --scheduler local; ignored with tcp://.")] = None,
-        progress: Annotated[bool, typer.Option(help="Progress bar on stderr.")] = True) -> None:
+        progress: Annotated[bool, typer.Option(help="Progress bar on stderr.")] = True,
+        code: AllowCodeOpt = False) -> None:
     """Run a sweep, or resume it in the same --out folder (finished chunks are kept)."""
     from .. import sweep as sw
 
+    allow_code(code)
     with handle_errors():
         res = sw.sweep(sweep_file, out, scheduler=scheduler, workers=workers, progress=progress)
         d, out, summ = res.plan.definition, res.out, res.summary
@@ -75,8 +77,10 @@ def replay(directory: Annotated[Path, typer.Argument(metavar="DIR", help="A swee
            sample_id: Annotated[int, typer.Argument(metavar="SAMPLE_ID", help="Sample index.")],
            controller: Annotated[Optional[str], typer.Option(help="Only this controller (label).")] = None,
            save_scenario: Annotated[Optional[Path], typer.Option(
-               help="Write the sample's scenario TOML here (with --controller).")] = None) -> None:
+               help="Write the sample's scenario TOML here (with --controller).")] = None,
+           code: AllowCodeOpt = False) -> None:
     """Re-simulate one sample alone; exit 1 if a metric differs from its stored row."""
+    allow_code(code)
     from rich.table import Table
 
     from .. import sweep as sw

@@ -20,7 +20,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ._common import EXIT_BAD_INPUT, err_console, handle_errors, shown
+from ._common import EXIT_BAD_INPUT, AllowCodeOpt, allow_code, err_console, handle_errors, shown
 
 
 def tune(
@@ -35,8 +35,10 @@ def tune(
         help="Study name (default: the file's study.name, else its stem).")] = None,
     report: Annotated[bool, typer.Option(
         "--report/--no-report", help="Write best.toml, figures and the report when the study is done.")] = True,
+    code: AllowCodeOpt = False,
 ) -> None:
     """Tune controller gains with Optuna (CMA-ES or TPE) against a nominal or robust objective."""
+    allow_code(code)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .. import tune as _t

@@ -128,7 +128,8 @@ def resolve(spec: Union[str, Callable]) -> tuple[Callable, str]:
     module or attribute does not exist, or the object is not callable.
     """
     if callable(spec):
-        return spec, _token(spec)
+        mod = getattr(spec, "__module__", None)
+        return spec, f"{mod}:{getattr(spec, '__qualname__', type(spec).__qualname__)}"
     if not _allowed:
         raise ScenarioError(
             f"controller.callable = {spec!r} names Python code, which running this scenario would "
