@@ -123,9 +123,12 @@ def test_an_exception_in_the_callable_names_it_and_the_time_and_keeps_its_traceb
     assert "return 1.0 / 0.0" in tb and "ZeroDivisionError" in tb and "python_loop" not in tb
 
 
-def test_the_period_is_required():
+def test_the_period_and_the_callable_are_required_to_run():
+    s = na.preset("thesis-2link", overrides={"controller.kind": "python", "controller.callable": "m:f"})
     with pytest.raises(ScenarioError, match=r"controller.period is required for controller.kind = 'python'"):
-        na.preset("thesis-2link", overrides={"controller.kind": "python", "controller.callable": "m:f"})
+        na.simulate(s)
+    with pytest.raises(ScenarioError, match=r"controller.callable is required for controller.kind = 'python'"):
+        na.simulate(na.preset("thesis-2link", controller="python"))
 
 
 @pytest.mark.parametrize("spec, message", [

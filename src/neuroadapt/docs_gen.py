@@ -166,6 +166,10 @@ _RULES = [
     "Every buffer is bounded by the horizon: `controller.period`, `actuator.delay.delay` and "
     "`sensors.delay` are at most `simulation.horizon`; a random deadzone has at most 1 000 000 "
     "segments, `horizon / actuator.deadzone.segment` ≤ 1 000 000.",
+    "`controller.kind = \"python\"` (the user's own controller, the slow path for prototyping: "
+    "docs/performance.md) needs `controller.callable` and `controller.period`, checked when the run "
+    "starts; the command line runs a scenario whose `controller.callable` names code only with "
+    "`--allow-code` (docs/security.md).",
     "`controller.poles` must be placeable on the one-link model: distinct, complex poles in conjugate "
     "pairs (scipy `place_poles`).",
     "No unknown keys anywhere, no NaN or infinity; `controller.V_init_scale` and `V_scale` below "

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Literal, Union
 
 import numpy as np
-from pydantic import Field, field_serializer, field_validator, model_validator
+from pydantic import Field, field_serializer, field_validator
 
 from ..errors import ScenarioError, UserCodeError
 from ._law import Context, Law, Packed, PosFloat
@@ -168,31 +168,24 @@ class Python(Law):
     sequence (anything else is τ alone and the state is kept).  A bad return (shape,
     non-finite) or an exception in the function stops the run with an error naming the
     callable and t.  The state is not recorded (``Result.states`` is empty) and r is
-    reported as ė + α e of the true error.  A scenario file naming a callable runs from
+    reported as ė + α e of the true error.  ``callable`` and ``period`` are required to
+    run (checked when the run starts).  A scenario file naming a callable runs from
     the command line only with ``--allow-code``.  Cost: docs/performance.md.
     """
 
     kind: Literal["python"] = "python"
-    callable: Union[str, Callable[..., Any]] = Field(
-        description="The controller function, \"module:function\" (or a Python callable through the API).")
-    period: PosFloat = Field(
-        description="Sample period T_s [s] at which the function is called (required), a whole number of "
-                    "simulation.dt.")
+    callable: Union[str, Callable[..., Any], None] = Field(
+        None, description="The controller function, \"module:function\" (or a Python callable through the "
+                          "API); required to run.")
+    period: Union[PosFloat, None] = Field(
+        None, description="Sample period T_s [s] at which the function is called, a whole number of "
+                          "simulation.dt; required to run (a Python law is sampled-data only).")
     state0: Any = Field(None, description="The state passed to the first call (any value; default none → None).")
 
     label = "Python"
     colour = "#000000"
     equations = "the user's function"
     kernel = kernel
-
-    @model_validator(mode="before")
-    @classmethod
-    def _needs_period(cls, data):
-        if isinstance(data, dict) and data.get("period") is None:
-            raise ValueError("controller.period is required for controller.kind = 'python': the function is "
-                             "called at the sample instants t_s = s·period and its torque held in between "
-                             "(e.g. period = 0.001 for 1 kHz)")
-        return data
 
     @field_validator("callable")
     @classmethod
@@ -203,7 +196,7 @@ class Python(Law):
 
     @field_serializer("callable")
     def _dump_callable(self, v):
-        return v if isinstance(v, str) else _token(v)
+        return v if v is None or isinstance(v, str) else _token(v)
 
     @field_serializer("state0")
     def _dump_state(self, v):
@@ -212,12 +205,19 @@ class Python(Law):
     def pack(self, ctx: Context) -> Packed:
         import copy
 
+        if self.callable is None:
+            raise ScenarioError("controller.callable is required for controller.kind = 'python': the function "
+                                "to call, 'module:function' (e.g. callable = \"my_controller:law\")")
+        if self.period is None:
+            raise ScenarioError("controller.period is required for controller.kind = 'python': the function is "
+                                "called at the sample instants t_s = s·period and its torque held in between "
+                                "(e.g. period = 0.001 for 1 kHz)")
         f, name = resolve(self.callable)
         call = Call(f, name, copy.deepcopy(self.state0))
         return Packed(kernel.CODE, np.array([self.alpha]), np.zeros(0), {}, {}, call)
 
     def gain_text(self) -> str:
-        name = self.callable if isinstance(self.callable, str) else _token(self.callable)
+        name = self.callable if self.callable is None or isinstance(self.callable, str) else _token(self.callable)
         return f"the user's function {name}"
 
 
