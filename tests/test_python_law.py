@@ -196,3 +196,35 @@ def test_the_cli_shows_the_users_traceback_and_exits_2(user_module):
     assert "'userlaw:failing' raised RuntimeError at t = 0 s: my bug" in res.output
     res = CliRunner().invoke(app, ["run", "scenario.toml", "--allow-code", "--set", "controller.callable=userlaw:short"])
     assert res.exit_code == 2 and "returned shape (1,) at t = 0 s" in res.output and "Traceback" not in res.output
+
+
+def test_sweep_and_tune_refuse_before_writing_anything(user_module):
+    for extra in ("dask", "distributed", "optuna", "cmaes"):
+        pytest.importorskip(extra)
+    (user_module / "sweep.toml").write_text(textwrap.dedent("""
+        name = "py"
+        samples = 2
+        [[controllers]]
+        kind = "python"
+        overrides = {"controller.callable" = "userlaw:law", "controller.period" = 0.001}
+        [base]
+        preset = "thesis-2link"
+    """))
+    (user_module / "tune.toml").write_text(textwrap.dedent("""
+        controller = "python"
+        [base]
+        preset = "thesis-2link"
+        overrides = {"controller.callable" = "userlaw:law", "controller.period" = 0.001}
+        [[gain]]
+        path = "controller.alpha"
+        low = 0.5
+        high = 5.0
+        [objective]
+        error = "ise"
+    """))
+    before = sorted(p.name for p in user_module.iterdir())
+    for command in (["sweep", "sweep.toml", "--no-progress"], ["tune", "tune.toml"]):
+        res = CliRunner().invoke(app, command)
+        assert res.exit_code == 2, res.output
+        assert "names Python code" in res.output and "--allow-code" in res.output
+    assert sorted(p.name for p in user_module.iterdir()) == before

@@ -71,7 +71,7 @@ from ._kernels import _source_hash
 from .controllers import KINDS
 from .errors import ScenarioError, SimulationDiverged, did_you_mean
 from .scenario import Scenario, read_toml
-from .simulate import simulate, simulate_batch
+from .simulate import assemble, simulate, simulate_batch
 
 FORMAT = 1
 MANIFEST = "sweep.json"
@@ -254,7 +254,9 @@ def plan(d: SweepDef, folder: Path | None = None, match: bool = True) -> Plan:
     :data:`UPFRONT_SAMPLES` samples, and each parameter at each end of its distribution
     (:func:`neuroadapt.sampling.extremes`: low and high, the values of a choice or grid;
     none for a normal) with the other parameters as drawn for sample 0.  The remaining
-    samples are validated by :func:`run_chunk`, in their chunk, before it is simulated:
+    samples are validated by :func:`run_chunk`, in their chunk, before it is simulated
+    (each base scenario is also packed, :func:`neuroadapt.simulate.assemble`, so that a
+    law in Python is imported, or refused, before anything is written):
     a chunk holding an invalid sample is never written.  With ``match_effort`` (and
     ``match``) the gains are scaled (this simulates the nominal scenarios).
     """
@@ -263,6 +265,7 @@ def plan(d: SweepDef, folder: Path | None = None, match: bool = True) -> Plan:
         try:
             bases[c.name] = _base_scenario(d, folder, c)
             sampling.check(bases[c.name], d.params)
+            assemble(bases[c.name])  # packs as a run does: a law in Python is imported (or refused) here
         except ScenarioError as err:
             raise _prefix(err, f"controller {c.name!r}") from None
     for name, b in bases.items():

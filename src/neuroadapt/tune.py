@@ -661,6 +661,9 @@ def tune(source: str | Path | dict | Tuning, out: str | Path | None = None, tria
         t = load(source)
     if trials is not None and trials < 1:
         raise TuneFileError(f"--trials = {trials}: must be >= 1")
+    from .simulate import assemble
+
+    assemble(t.base)  # packs as a run does: a law in Python is imported (or refused) before anything is written
     out_dir = Path(out) if out is not None else Path(f"tune-{t.name}")
     _outdir.check_resume(out_dir, "tune", own=_is_tune_dir)  # new, empty or a tune folder
     created = not out_dir.exists()
