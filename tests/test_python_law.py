@@ -96,6 +96,22 @@ def test_batch_runs_python_laws_alone_with_the_same_metrics():
     assert item.status == "ok" and item.metrics["ise"] == na.simulate(p).metrics["ise"]
 
 
+def test_a_diverging_plant_stops_as_for_the_built_in_laws():
+    # a constant 500 N m on both joints, held: the built-in open loop at the same period does the same
+    s = na.preset("thesis-2link", overrides={
+        "controller.kind": "open_loop", "controller.offset": [500.0, 500.0], "controller.amplitude": [0.0, 0.0],
+        "controller.period": 1e-3, "simulation.horizon": 2.0, "simulation.divergence_bound": 50.0})
+    with pytest.raises(na.SimulationDiverged) as built_in:
+        na.simulate(s)
+    p = s.with_overrides({"controller.kind": "python", "controller.period": 1e-3,
+                          "controller.callable": lambda t, *rest: [500.0, 500.0]})
+    with pytest.raises(na.SimulationDiverged) as mine:
+        na.simulate(p)
+    assert 0 < mine.value.t == built_in.value.t < 2.0
+    np.testing.assert_array_equal(mine.value.state["q"], built_in.value.state["q"])
+    assert np.max(np.abs(np.concatenate([mine.value.state["q"], mine.value.state["qd"]]))) > 50.0
+
+
 # ---- bad input ------------------------------------------------------------------------
 def _thesis(**over):
     return na.preset("thesis-2link", overrides={"simulation.horizon": 0.01, "controller.kind": "python",
