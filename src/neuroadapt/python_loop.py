@@ -98,7 +98,7 @@ def run(s, a):
         try:
             out = f(t, qm.copy(), qdm.copy(), sig[_l.Q_DES].copy(), sig[_l.QD_DES].copy(),
                     sig[_l.QDD_DES].copy(), state)
-        except Exception as err:  # noqa: BLE001 (the user's code: report it with its traceback)
+        except Exception as err:  # the user's code: report it with its traceback
             raise UserCodeError(f"controller.callable {call.name!r} raised {type(err).__name__} at t = {t:.6g} s: "
                                 f"{err}", user_traceback(err)) from err
         tau_held[:], state = _torque(out, n, call, t, state)

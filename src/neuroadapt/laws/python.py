@@ -15,8 +15,9 @@ import os
 import re
 import sys
 import types
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Callable, Literal, Union
+from typing import Any, Literal
 
 import numpy as np
 from pydantic import Field, field_serializer, field_validator
@@ -86,7 +87,7 @@ def _import(spec: str) -> Callable:
         # the user's module imports something missing: their error, their traceback
         raise UserCodeError(f"{where}: importing {mod_name!r} raised {type(err).__name__}: {err}",
                             user_traceback(err)) from err
-    except Exception as err:  # noqa: BLE001 (any error in the user's module is theirs)
+    except Exception as err:  # any error in the user's module is theirs
         raise UserCodeError(f"{where}: importing {mod_name!r} raised {type(err).__name__}: {err}",
                             user_traceback(err)) from err
     finally:
@@ -121,7 +122,7 @@ def user_traceback(err: BaseException) -> str:
     return "".join(lines).rstrip("\n")
 
 
-def resolve(spec: Union[str, Callable]) -> tuple[Callable, str]:
+def resolve(spec: str | Callable) -> tuple[Callable, str]:
     """The callable of ``controller.callable`` and its name for messages.
 
     Raises ScenarioError if running code is not allowed (:func:`set_code_allowed`), the
@@ -174,10 +175,10 @@ class Python(Law):
     """
 
     kind: Literal["python"] = "python"
-    callable: Union[str, Callable[..., Any], None] = Field(
+    callable: str | Callable[..., Any] | None = Field(
         None, description="The controller function, \"module:function\" (or a Python callable through the "
                           "API); required to run.")
-    period: Union[PosFloat, None] = Field(
+    period: PosFloat | None = Field(
         None, description="Sample period T_s [s] at which the function is called, a whole number of "
                           "simulation.dt; required to run (a Python law is sampled-data only).")
     state0: Any = Field(None, description="The state passed to the first call (any value; default none → None).")
