@@ -178,6 +178,7 @@ def user_module(tmp_path, monkeypatch):
         def short(t, q, qd, q_d, qd_d, qdd_d, state):
             return [1.0]
     """))
+    (tmp_path / "needs_missing.py").write_text("import no_such_dependency_xyz\n")
     (tmp_path / "scenario.toml").write_text(textwrap.dedent("""
         [controller]
         kind = "python"
@@ -212,6 +213,12 @@ def test_the_cli_shows_the_users_traceback_and_exits_2(user_module):
     assert "'userlaw:failing' raised RuntimeError at t = 0 s: my bug" in res.output
     res = CliRunner().invoke(app, ["run", "scenario.toml", "--allow-code", "--set", "controller.callable=userlaw:short"])
     assert res.exit_code == 2 and "returned shape (1,) at t = 0 s" in res.output and "Traceback" not in res.output
+    # a module that imports something missing: the user's error, with the user's traceback
+    res = CliRunner().invoke(app, ["run", "scenario.toml", "--allow-code", "--set",
+                                   "controller.callable=needs_missing:law"])
+    assert res.exit_code == 2
+    assert "importing 'needs_missing' raised ModuleNotFoundError" in res.output
+    assert "needs_missing.py" in res.output and "import no_such_dependency_xyz" in res.output
 
 
 def test_sweep_and_tune_refuse_before_writing_anything(user_module):

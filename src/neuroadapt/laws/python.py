@@ -81,7 +81,7 @@ def _import(spec: str) -> Callable:
     try:
         module = importlib.import_module(mod_name)
     except ModuleNotFoundError as err:
-        if err.name is not None and (mod_name.startswith(err.name) or err.name.startswith(mod_name)):
+        if err.name is not None and (err.name == mod_name or mod_name.startswith(err.name + ".")):
             raise ScenarioError(f"{where}: no module named {err.name!r} (a module or package on the Python "
                                 f"path or in the current folder {cwd})") from None
         # the user's module imports something missing: their error, their traceback
