@@ -196,6 +196,7 @@ def test_a_file_naming_code_is_refused_without_allow_code(user_module, command):
     res = CliRunner().invoke(app, command)
     assert res.exit_code == 2, res.output
     assert "names Python code" in res.output and "--allow-code" in res.output
+    assert na.laws.python.code_allowed()  # the refusal is the command's, not the process's
 
 
 def test_allow_code_runs_it(user_module):

@@ -335,10 +335,6 @@ def run_chunk(payload: dict, k: int) -> list[dict]:
     if payload["kernels"] != _source_hash():
         raise RuntimeError(f"this worker's neuroadapt kernels ({_source_hash()}) differ from the driver's "
                            f"({payload['kernels']}); install the same neuroadapt on every worker")
-    if not payload.get("allow_code", True):
-        from .laws.python import set_code_allowed
-
-        set_code_allowed(False)
     params = _ADAPTER.validate_python(payload["params"])
     bases = {name: Scenario.from_dict(b) for name, b in payload["bases"].items()}
     cs = payload["chunk_size"]
@@ -357,7 +353,15 @@ def run_chunk(payload: dict, k: int) -> list[dict]:
                 inputs.update(_flat(f"in:{path}", v))
             rows.append({"sample": i, "controller": c["label"], "kind": c["kind"], "variant": c["variant"] or "",
                          **inputs})
-    for row, item in zip(rows, simulate_batch(scenarios)):
+    from .laws.python import code_allowed, set_code_allowed
+
+    allowed = code_allowed()
+    set_code_allowed(allowed and payload.get("allow_code", True))  # the driver's decision, for its chunks
+    try:
+        items = simulate_batch(scenarios)
+    finally:
+        set_code_allowed(allowed)
+    for row, item in zip(rows, items):
         row["status"] = item.status
         row["t_diverged"] = math.nan if item.t_diverged is None else float(item.t_diverged)
         row["message"] = item.message or ""

@@ -120,19 +120,19 @@ AllowCodeOpt = Annotated[bool, typer.Option(
                          "\"python\"): it is imported and run with your rights. Only for files you trust.")]
 
 
-def allow_code(allowed: bool) -> None:
-    """Let this command import the code a scenario names, or not (the command line's
-    default: not; docs/security.md).  Every command that runs scenarios calls it first;
-    the process's earlier policy (the API's: allowed) comes back when the command ends."""
-    import click
-
+@contextlib.contextmanager
+def allowing_code(allowed: bool) -> Iterator[None]:
+    """Within: import the code a scenario names (``--allow-code``), or refuse (the command
+    line's default; docs/security.md).  Every command that runs scenarios runs inside it;
+    the process's earlier policy (the API's: allowed) comes back when it ends."""
     from ..laws.python import code_allowed, set_code_allowed
 
     before = code_allowed()
     set_code_allowed(allowed)
-    ctx = click.get_current_context(silent=True)
-    if ctx is not None:
-        ctx.call_on_close(lambda: set_code_allowed(before))
+    try:
+        yield
+    finally:
+        set_code_allowed(before)
 
 
 def terminate_as_exit() -> None:
@@ -153,5 +153,5 @@ def echo_error(message: str, code: int = EXIT_BAD_INPUT) -> None:
     raise typer.Exit(code)
 
 
-__all__ = ["AllowCodeOpt", "allow_code", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "ForceOpt", "console", "echo_error", "err_console",
+__all__ = ["AllowCodeOpt", "allowing_code", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "ForceOpt", "console", "echo_error", "err_console",
            "handle_errors", "load_scenario", "output_dir", "parse_sets", "parse_value", "shown", "terminate_as_exit"]

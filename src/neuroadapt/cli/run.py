@@ -18,7 +18,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from ._common import (AllowCodeOpt, ForceOpt, allow_code, console, echo_error, err_console, handle_errors, load_scenario, output_dir,
+from ._common import (AllowCodeOpt, ForceOpt, allowing_code, console, echo_error, err_console, handle_errors, load_scenario, output_dir,
                       parse_sets, shown)
 
 SetOpt = Annotated[Optional[list[str]], typer.Option(
@@ -79,8 +79,7 @@ def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None, force: ForceOpt 
     from ..io import metrics_json
     from ..simulate import simulate
 
-    allow_code(code)
-    with handle_errors():
+    with allowing_code(code), handle_errors():
         s = _scenario(spec, controller, variant, sets)
         with _writing(out, "run", force) as tmp:
             with err_console.status(f"simulating {shown(s.name)} ({s.simulation.horizon:g} s, dt = {s.simulation.dt:g} s)"):
@@ -116,14 +115,13 @@ def compare(spec: SpecArg,
             as_json: Annotated[bool, typer.Option("--json", help="Print the table as one JSON object.")] = False,
             code: AllowCodeOpt = False) -> None:
     """Run the same scenario under several controllers and tabulate error and effort."""
-    allow_code(code)
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from ..comparison import compare as _compare
     from ..comparison import parse_controllers
     from ._output import compare_csv, compare_markdown, compare_rows, compare_table, gain_note
 
-    with handle_errors(), _writing(out, "compare", force) as tmp:
+    with allowing_code(code), handle_errors(), _writing(out, "compare", force) as tmp:
         over = parse_sets(sets)
         columns = (SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
                    TimeElapsedColumn())

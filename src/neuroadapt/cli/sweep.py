@@ -13,7 +13,7 @@ from typing import Annotated, Optional
 import typer
 from typer.core import TyperGroup
 
-from ._common import EXIT_BAD_INPUT, AllowCodeOpt, allow_code, console, err_console, handle_errors, shown
+from ._common import EXIT_BAD_INPUT, AllowCodeOpt, allowing_code, console, err_console, handle_errors, shown
 
 
 class _DefaultRun(TyperGroup):
@@ -45,8 +45,7 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
     """Run a sweep, or resume it in the same --out folder (finished chunks are kept)."""
     from .. import sweep as sw
 
-    allow_code(code)
-    with handle_errors():
+    with allowing_code(code), handle_errors():
         res = sw.sweep(sweep_file, out, scheduler=scheduler, workers=workers, progress=progress)
         d, out, summ = res.plan.definition, res.out, res.summary
     from rich.table import Table
@@ -80,13 +79,12 @@ def replay(directory: Annotated[Path, typer.Argument(metavar="DIR", help="A swee
                help="Write the sample's scenario TOML here (with --controller).")] = None,
            code: AllowCodeOpt = False) -> None:
     """Re-simulate one sample alone; exit 1 if a metric differs from its stored row."""
-    allow_code(code)
     from rich.table import Table
 
     from .. import sweep as sw
     from ..errors import ScenarioError
 
-    with handle_errors():
+    with allowing_code(code), handle_errors():
         from .._extras import require
 
         require("sweep", "neuroadapt sweep")

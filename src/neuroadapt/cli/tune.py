@@ -20,7 +20,7 @@ from typing import Annotated, Optional
 
 import typer
 
-from ._common import EXIT_BAD_INPUT, AllowCodeOpt, allow_code, err_console, handle_errors, shown
+from ._common import EXIT_BAD_INPUT, AllowCodeOpt, allowing_code, err_console, handle_errors, shown
 
 
 def tune(
@@ -38,12 +38,11 @@ def tune(
     code: AllowCodeOpt = False,
 ) -> None:
     """Tune controller gains with Optuna (CMA-ES or TPE) against a nominal or robust objective."""
-    allow_code(code)
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .. import tune as _t
 
-    with handle_errors():
+    with allowing_code(code), handle_errors():
         from .._extras import require
 
         require("tune", "neuroadapt tune")  # before the progress bar
