@@ -153,5 +153,5 @@ def echo_error(message: str, code: int = EXIT_BAD_INPUT) -> None:
     raise typer.Exit(code)
 
 
-__all__ = ["AllowCodeOpt", "allowing_code", "EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "ForceOpt", "console", "echo_error", "err_console",
+__all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_OK", "AllowCodeOpt", "ForceOpt", "allowing_code", "console", "echo_error", "err_console",
            "handle_errors", "load_scenario", "output_dir", "parse_sets", "parse_value", "shown", "terminate_as_exit"]
