@@ -71,7 +71,7 @@ from ._kernels import _source_hash
 from .controllers import KINDS
 from .errors import ScenarioError, SimulationDiverged, did_you_mean
 from .scenario import Scenario, read_toml
-from .simulate import simulate, simulate_batch
+from .simulate import assemble, simulate, simulate_batch
 
 FORMAT = 1
 MANIFEST = "sweep.json"
@@ -208,7 +208,10 @@ class Plan:
     def payload(self) -> dict:
         """Everything a worker needs, as plain data (for any process or machine)."""
         d = self.definition
+        from .laws.python import code_allowed
+
         return {"seed": d.seed, "chunk_size": d.chunk_size, "samples": d.samples, "kernels": _source_hash(),
+                "allow_code": code_allowed(),  # the driver's: a worker runs the code it may run
                 "params": [p.model_dump(mode="json") for p in d.params],
                 "controllers": [{"label": c.name, "kind": c.kind,
                                  "variant": getattr(self.bases[c.name].controller, "variant", None)}
@@ -251,7 +254,9 @@ def plan(d: SweepDef, folder: Path | None = None, match: bool = True) -> Plan:
     :data:`UPFRONT_SAMPLES` samples, and each parameter at each end of its distribution
     (:func:`neuroadapt.sampling.extremes`: low and high, the values of a choice or grid;
     none for a normal) with the other parameters as drawn for sample 0.  The remaining
-    samples are validated by :func:`run_chunk`, in their chunk, before it is simulated:
+    samples are validated by :func:`run_chunk`, in their chunk, before it is simulated
+    (each base scenario is also packed, :func:`neuroadapt.simulate.assemble`, so that a
+    law in Python is imported, or refused, before anything is written):
     a chunk holding an invalid sample is never written.  With ``match_effort`` (and
     ``match``) the gains are scaled (this simulates the nominal scenarios).
     """
@@ -260,6 +265,7 @@ def plan(d: SweepDef, folder: Path | None = None, match: bool = True) -> Plan:
         try:
             bases[c.name] = _base_scenario(d, folder, c)
             sampling.check(bases[c.name], d.params)
+            assemble(bases[c.name])  # packs as a run does: a law in Python is imported (or refused) here
         except ScenarioError as err:
             raise _prefix(err, f"controller {c.name!r}") from None
     for name, b in bases.items():
@@ -347,7 +353,15 @@ def run_chunk(payload: dict, k: int) -> list[dict]:
                 inputs.update(_flat(f"in:{path}", v))
             rows.append({"sample": i, "controller": c["label"], "kind": c["kind"], "variant": c["variant"] or "",
                          **inputs})
-    for row, item in zip(rows, simulate_batch(scenarios)):
+    from .laws.python import code_allowed, set_code_allowed
+
+    allowed = code_allowed()
+    set_code_allowed(allowed and payload.get("allow_code", True))  # the driver's decision, for its chunks
+    try:
+        items = simulate_batch(scenarios)
+    finally:
+        set_code_allowed(allowed)
+    for row, item in zip(rows, items):
         row["status"] = item.status
         row["t_diverged"] = math.nan if item.t_diverged is None else float(item.t_diverged)
         row["message"] = item.message or ""
