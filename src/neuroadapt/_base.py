@@ -58,7 +58,7 @@ class BaseSpec(Config):
 
         A file's own ``[controller]`` section is kept when ``controller`` is its kind (or
         None); another kind starts from that kind's defaults.  ``variant`` then sets the
-        slnn / mlnn variant, and ``overrides`` apply last.
+        variant (:meth:`Scenario.with_controller`), and ``overrides`` apply last.
         """
         if self.preset is not None:
             s = preset(self.preset, controller=controller, variant=variant)
@@ -69,13 +69,6 @@ class BaseSpec(Config):
             if not f.exists():
                 raise ScenarioError(f"base.file = {self.file!r} does not exist")
             s = Scenario.from_toml(f)
-            over: dict[str, Any] = {}
-            if controller is not None and controller != s.controller.kind:
-                over["controller.kind"] = controller
-            if variant is not None:
-                if (controller or s.controller.kind) not in ("slnn", "mlnn"):
-                    raise ScenarioError(f"variant applies to slnn and mlnn only, not to controller "
-                                        f"{controller or s.controller.kind!r}")
-                over["controller.variant"] = variant
-            s = s.with_overrides(over)
+            if controller is not None or variant is not None:
+                s = s.with_controller(controller or s.controller.kind, variant)
         return s.with_overrides(self.overrides)

@@ -2,8 +2,8 @@
 
 Each controller runs the same plant, actuator, reference and simulation settings; only
 the ``[controller]`` section differs.  A base scenario's own controller keeps its gains;
-every other kind starts from its defaults (with the base's sample period and, for slnn /
-mlnn, its variant).
+every other kind starts from its defaults (with the base's sample period and, for a law
+with variants, its variant): :meth:`neuroadapt.Scenario.with_controller`.
 """
 
 from __future__ import annotations
@@ -16,8 +16,6 @@ from .controllers import KINDS
 from .errors import ScenarioError, SimulationDiverged
 from .scenario import Scenario, load as load_scenario
 from .simulate import Result, check_recordings, simulate
-
-_NN = ("slnn", "mlnn")
 
 #: The default controllers of a comparison (the thesis's four two-link laws).
 DEFAULT_CONTROLLERS = ("pid", "adaptive", "slnn", "mlnn")
@@ -81,11 +79,13 @@ def parse_controllers(controllers: str | Iterable[str]) -> list[tuple[str, str |
         if kind not in KINDS:
             raise ScenarioError(f"--controllers: controller {kind!r} does not exist"
                                 f"{did_you_mean(kind, KINDS)} (allowed: {', '.join(KINDS)})")
-        if variant and kind not in _NN:
-            raise ScenarioError(f"--controllers: {item!r}: a variant applies to slnn and mlnn only")
-        if variant and variant not in ("thesis", "corrected"):
+        law = KINDS[kind]
+        if variant and not law.variants:
+            with_variants = " and ".join(k for k, c in KINDS.items() if c.variants)
+            raise ScenarioError(f"--controllers: {item!r}: a variant applies to {with_variants} only")
+        if variant and variant not in law.variants:
             raise ScenarioError(f"--controllers: {item!r}: variant {variant!r} does not exist"
-                                f"{did_you_mean(variant, ('thesis', 'corrected'))} (allowed: thesis, corrected)")
+                                f"{did_you_mean(variant, law.variants)} (allowed: {', '.join(law.variants)})")
         out.append((kind, variant or None))
     if not out:
         raise ScenarioError("--controllers: give at least one controller, e.g. pid,adaptive,slnn,mlnn")
@@ -114,25 +114,13 @@ def scenarios(base: Scenario, controllers: list[tuple[str, str | None]],
             raise ScenarioError(f"--set {key}: no controller in {', '.join(k for k, _ in controllers)} has a field "
                                 f"{field!r}{did_you_mean(field, allowed)} (allowed: {', '.join(allowed)})")
     base = base.with_overrides({k: v for k, v in over.items() if k not in ctl_over})
-    base_variant = getattr(base.controller, "variant", None)
     root = base.name.split("/")[0]
     out = {}
     for kind, variant in controllers:
-        data = base.to_dict()
-        if base.controller.kind == kind:
-            c = dict(data["controller"])  # the file's own gains for its own controller
-        else:
-            c = {"kind": kind}
-            if kind in _NN and base_variant is not None:
-                c["variant"] = base_variant
-            if base.controller.period is not None:  # the hardware's sample period, for every law
-                c["period"] = base.controller.period
-        if variant is not None:
-            c["variant"] = variant
-        data["controller"] = c
+        # the file's own gains for its own controller; another starts from its defaults
         mine = {k: v for k, v in ctl_over.items() if k.split(".")[1] in KINDS[kind].model_fields}
-        s = Scenario.from_dict(data).with_overrides(mine)
-        label = kind + (f"/{s.controller.variant}" if kind in _NN else "")
+        s = base.with_controller(kind, variant).with_overrides(mine)
+        label = kind + (f"/{s.controller.variant}" if KINDS[kind].variants else "")
         if label in out:
             raise ScenarioError(f"--controllers: {label} appears twice")
         out[label] = s.with_overrides({"name": f"{root}/{label}"})

@@ -15,11 +15,13 @@ two-link value and the one-link value is filled in by the scenario (see
 
 from __future__ import annotations
 
+from types import MappingProxyType
 from typing import Annotated, Union
 
 from pydantic import Field
 
 from .laws import Context, Law, Packed, available, get, laws  # noqa: F401 (re-exported)
+from .laws._registry import _LAWS
 from .laws._law import Leakage, Variant  # noqa: F401 (re-exported)
 from .laws.adaptive import Adaptive  # noqa: F401
 from .laws.composite import Composite  # noqa: F401
@@ -37,11 +39,16 @@ def config_union():
 
 ControllerConfig = config_union()
 
-#: kind → configuration class, in registration order.
-KINDS: dict[str, type[Law]] = laws()
+#: kind → configuration class, in registration order: a live, read-only view of the
+#: registry (a law registered later appears here too).
+KINDS = MappingProxyType(_LAWS)
 
-#: Which plants each kind runs on.
-PLANTS = {k: c.plants for k, c in KINDS.items()}
 
-#: One-link gains of the thesis (chapter 4), filled in where the user gave none.
-ONE_LINK_DEFAULTS = {k: c.one_link_defaults for k, c in KINDS.items() if c.one_link_defaults}
+def __getattr__(name: str):
+    # ``PLANTS`` (kind → the plant kinds it runs on) and ``ONE_LINK_DEFAULTS`` (kind → the
+    # one-link gains of the thesis's chapter 4), read from the registry when asked for
+    if name == "PLANTS":
+        return {k: c.plants for k, c in _LAWS.items()}
+    if name == "ONE_LINK_DEFAULTS":
+        return {k: c.one_link_defaults for k, c in _LAWS.items() if c.one_link_defaults}
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -2,7 +2,7 @@
 
 Every section and field of :class:`neuroadapt.scenario.Scenario` — dotted path, type with
 its bounds, default, description — and every controller kind with its fields and
-one-link defaults (:data:`neuroadapt.controllers.ONE_LINK_DEFAULTS`).
+one-link defaults (each law's :attr:`~neuroadapt.laws.Law.one_link_defaults`).
 
 Usage::
 
@@ -214,8 +214,8 @@ def render() -> str:
               "`plant.kind = \"one_link\"` unless the file gives one (column \"one-link default\").",
               ""]
     for kind, cls in ctl.KINDS.items():
-        plants = ", ".join(ctl.PLANTS[kind])
-        one = ctl.ONE_LINK_DEFAULTS.get(kind, {})
+        plants = ", ".join(cls.plants)
+        one = cls.one_link_defaults
         lines += [f"### `kind = \"{kind}\"`", "", _doc(cls), "",
                   f"Equations: {cls.equations}. Plants: {plants}.", "",
                   *_table(cls, "controller.", one_link=one if one else None), ""]

@@ -24,15 +24,12 @@ from .errors import ScenarioError, SimulationDiverged
 from .scenario import Scenario
 from .simulate import simulate
 
-GAINS = {"pid": ("kp", "ki", "kd"), "state_feedback": ("K",), "adaptive": ("K",), "composite": ("K",),
-         "slnn": ("K",), "mlnn": ("K", "c_v", "c_w"), "open_loop": ("amplitude", "offset")}
-
-
 def scaled(scenario: Scenario, s: float) -> Scenario:
-    """The scenario with the controller's feedback gains multiplied by ``s``."""
+    """The scenario with the controller's feedback gains (the law's declared
+    :attr:`~neuroadapt.laws.Law.gains`) multiplied by ``s``."""
     c = scenario.controller
     over = {}
-    for g in GAINS[c.kind]:
+    for g in c.gains:
         v = getattr(c, g)
         if v is None:
             continue

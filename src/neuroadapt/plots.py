@@ -24,16 +24,17 @@ if TYPE_CHECKING:  # pragma: no cover
 #: Samples per plotted line at most (longer series are decimated by a stride).
 MAX_POINTS = 2500
 
-#: Display names of controllers, used in legends and titles.
-LABELS = {"pid": "PID", "state_feedback": "State feedback", "adaptive": "Classical adaptive",
-          "composite": "Composite adaptive", "slnn": "Single-layer NN", "mlnn": "Multilayer NN",
-          "open_loop": "Open loop"}
 
+def __getattr__(name: str):
+    # ``LABELS`` (kind → display name in legends and titles) and ``COLOURS`` (kind → its one
+    # colour, Okabe & Ito's colour-blind-safe palette, the same in every figure, report and
+    # sweep): read from the laws' declarations (neuroadapt.laws) when asked for
+    if name in ("LABELS", "COLOURS"):
+        from .controllers import KINDS
 
-#: One colour per controller kind (Okabe & Ito's colour-blind-safe palette), the same in
-#: every figure, report and sweep of the project.
-COLOURS = {"pid": "#e69f00", "state_feedback": "#56b4e9", "adaptive": "#009e73", "composite": "#cc79a7",
-           "slnn": "#0072b2", "mlnn": "#d55e00", "open_loop": "#7f7f7f"}
+        return {k: (c.label if name == "LABELS" else c.colour) for k, c in KINDS.items()}
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: Line style per variant: solid for the thesis's code (and the laws with one variant),
 #: dashed for the corrected SLNN / MLNN (docs/conventions.md §5).
@@ -53,7 +54,10 @@ def style(kind: str, variant: str | None = None) -> dict:
     variant : str, optional
         ``"thesis"`` or ``"corrected"`` (SLNN, MLNN).
     """
-    return {"color": COLOURS.get(kind, "#000000"), "linestyle": LINESTYLES.get(variant, "-")}
+    from .controllers import KINDS
+
+    law = KINDS.get(kind)
+    return {"color": law.colour if law is not None else "#000000", "linestyle": LINESTYLES.get(variant, "-")}
 
 
 def styles(controllers: Mapping[str, tuple[str, str | None]]) -> dict[str, dict]:
@@ -103,7 +107,7 @@ def decimate(n: int, max_points: int = MAX_POINTS) -> slice:
 def label(result: "Result") -> str:
     """Legend name of a run: controller name plus its variant where it has one."""
     c = result.scenario.controller
-    name = LABELS.get(c.kind, c.kind)
+    name = c.label or c.kind
     variant = getattr(c, "variant", None)
     return f"{name} ({variant})" if variant else name
 
@@ -524,6 +528,7 @@ def save_figure(fig: "Figure", base: str | Path, dpi: int = 100) -> list[Path]:
     return [png, svg]
 
 
-__all__ = ["COLOURS", "LABELS", "LINESTYLES", "MAX_POINTS", "METADATA_KEY", "NORM_LABEL", "decimate", "describe",
+__all__ = ["COLOURS", "LABELS",  # noqa: F822 (module __getattr__)
+           "LINESTYLES", "MAX_POINTS", "METADATA_KEY", "NORM_LABEL", "decimate", "describe",
            "png_metadata", "read_metadata", "style", "styles", "estimation_error", "label", "plot_deadzone",
            "plot_inverse_deadzone", "plot_overlay", "plot_result", "plot_tracking", "save_figure"]

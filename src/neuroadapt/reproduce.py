@@ -139,18 +139,13 @@ def effective_gain(result: Result) -> np.ndarray | None:
 
     MLNN: :math:`K + c_v (\bar v + \lVert \hat V \rVert)^2 + c_w (\bar w + \lVert \hat W \rVert)^2`
     (spectral norms in the thesis variant, Frobenius in the corrected one, docs/conventions.md §5.7);
-    adaptive, composite, SLNN: K; PID, state feedback: none (``None``).
+    adaptive, composite, SLNN: K; PID, state feedback: none (``None``) — the law's
+    :meth:`~neuroadapt.laws.Law.gain_on_r` of the recorded states.
     """
-    c = result.scenario.controller
-    if c.kind == "mlnn":
-        W, V = result.states["W_hat"], result.states["V_hat"]
-        order = 2 if c.variant == "thesis" else "fro"
-        nW = np.linalg.norm(W, ord=order, axis=(1, 2))
-        nV = np.linalg.norm(V, ord=order, axis=(1, 2))
-        return c.K + c.c_v * (c.v_bar + nV) ** 2 + c.c_w * (c.w_bar + nW) ** 2
-    if c.kind in ("adaptive", "composite", "slnn"):
-        return np.full(result.t.size, float(c.K))
-    return None
+    g = result.scenario.controller.gain_on_r(result.states)
+    if g is None:
+        return None
+    return np.broadcast_to(np.asarray(g, dtype=float), result.t.shape).copy()
 
 
 def _effort(m: dict) -> dict:

@@ -447,16 +447,18 @@ class Scenario(Config):
         kind = plant.get("kind") if isinstance(plant, dict) else getattr(plant, "kind", None)
         c = data.get("controller")
         if kind == "one_link" and isinstance(c, dict) and isinstance(c.get("kind", "mlnn"), str):
-            extra = ctl.ONE_LINK_DEFAULTS.get(c.get("kind", "mlnn"), {})
+            law = ctl.KINDS.get(c.get("kind", "mlnn"))
+            extra = law.one_link_defaults if law is not None else {}
             data = {**data, "controller": {**extra, **c}}
         return data
 
     @model_validator(mode="after")
     def _shapes(self):
         n = self.plant.n
-        kind = self.controller.kind
-        if self.plant.kind not in ctl.PLANTS[kind]:
-            allowed = ", ".join(k for k, p in ctl.PLANTS.items() if self.plant.kind in p)
+        c = self.controller
+        kind = c.kind
+        if self.plant.kind not in c.plants:
+            allowed = ", ".join(k for k, law in ctl.KINDS.items() if self.plant.kind in law.plants)
             why = (": its kernel is written for the thesis two-link arm and the one-link motor only "
                    "(the model-based and network laws for n joints come with the controller registry)"
                    if self.plant.kind == "chain" else "")
@@ -464,21 +466,16 @@ class Scenario(Config):
                              f"{self.plant.kind!r}{why} (allowed: {allowed})")
         checks = [(f"reference.{k}", v) for k, v in self.reference.vectors()]
         checks += [("simulation.q0", self.simulation.q0), ("simulation.qd0", self.simulation.qd0)]
-        c = self.controller
-        for f in ("kp", "ki", "kd", "offset", "amplitude", "omega", "phase"):
-            if hasattr(c, f):
-                checks.append((f"controller.{f}", getattr(c, f)))
-        for i, h in enumerate(getattr(c, "harmonics", [])):
-            checks += [(f"controller.harmonics.{i}.{f}", getattr(h, f)) for f in ("amplitude", "omega", "phase")]
+        checks += [(f"controller.{f}", v) for f, v in c.per_joint()]
         for path, v in checks:
             if v is not None and len(v) != n:
                 raise ValueError(f"{path} = {v} must have {n} entries (one per joint)")
-        for name, shape in c.initial_shapes(ctl.Context(n, self.plant)).items():
+        ctx = ctl.Context(n, self.plant)
+        for name, shape in c.initial_shapes(ctx).items():
             v = getattr(c, name, None)
             if v is not None and np.shape(np.asarray(v, dtype=object)) != shape:
                 raise ValueError(f"controller.{name} must have shape {shape}, got {np.shape(np.asarray(v, dtype=object))}")
-        if c.kind == "state_feedback":
-            c.gain(*self.plant.model().state_space())  # the poles must be placeable on this plant
+        c.check(ctx)
         return self
 
     @model_validator(mode="after")
@@ -592,6 +589,27 @@ class Scenario(Config):
         if not data:
             raise ScenarioError(f"{path}: empty scenario file (expected sections such as [plant], [controller])")
         return cls.from_dict(data)
+
+    def with_controller(self, kind: str, variant: str | None = None) -> "Scenario":
+        """This scenario under the controller ``kind`` (and ``variant``).
+
+        The one way to switch a scenario's controller.  The same kind keeps this
+        scenario's gains; another kind starts from its defaults (on the one-link motor,
+        the thesis's one-link gains, :attr:`neuroadapt.laws.Law.one_link_defaults`),
+        keeping the variant where the new law has it and the sample period
+        ``controller.period`` (it belongs to the hardware, not to the law).  ``variant``
+        then sets ``controller.variant``.
+
+        Raises
+        ------
+        ScenarioError
+            An unknown kind (naming the nearest and the allowed ones), a variant for a law
+            without variants or a variant the law does not have, or a law not available
+            on this plant.
+        """
+        data = self.to_dict()
+        data["controller"] = switched_controller(data["controller"], kind, variant)
+        return Scenario.from_dict(data)
 
     def with_overrides(self, overrides: dict[str, Any] | None) -> "Scenario":
         """A new scenario with fields replaced by dotted path: ``{"simulation.dt": 1e-3}``."""
@@ -737,13 +755,46 @@ def set_path(data: dict, path: str, value: Any) -> None:
             raise ScenarioError(f"field path {path!r}: {'.'.join(keys[:i + 1])!r} is a value, not a section")
         node = nxt
     if keys == ["controller", "kind"] and node.get("kind") != value:
-        # a new kind starts from that kind's defaults (keep the variant if it has one, and
-        # the sample period: it belongs to the hardware the law runs on, not to the law)
-        cls = ctl.KINDS.get(value) if isinstance(value, str) else None
-        keep = {k: node[k] for k in ("variant", "period") if k in node and cls is not None and k in cls.model_fields}
+        # a new kind starts from that kind's defaults (Scenario.with_controller); a kind
+        # that does not exist is left to the schema, which names the allowed ones
+        new = (switched_controller(node, value) if isinstance(value, str) and value in ctl.KINDS
+               else {"kind": value})
         node.clear()
-        node.update(keep)
+        node.update(new)
     node[keys[-1]] = _plain(value)
+
+
+def _and(names) -> str:
+    names = list(names)
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def switched_controller(c: dict, kind: str, variant: str | None = None) -> dict:
+    """The ``[controller]`` section ``c`` switched to ``kind`` and ``variant``: the rule of
+    :meth:`Scenario.with_controller`, on the plain data of a scenario."""
+    from .errors import did_you_mean
+
+    law = ctl.KINDS.get(kind) if isinstance(kind, str) else None
+    if law is None:
+        raise ScenarioError(f"controller {kind!r} does not exist{did_you_mean(str(kind), ctl.KINDS)} "
+                            f"(allowed: {', '.join(ctl.KINDS)})")
+    if kind == c.get("kind"):
+        new = dict(c)  # the same law keeps its gains
+    else:
+        new = {"kind": kind}
+        if c.get("variant") in law.variants:
+            new["variant"] = c["variant"]
+        if c.get("period") is not None:
+            new["period"] = c["period"]
+    if variant is not None:
+        if not law.variants:
+            raise ScenarioError(f"variant applies to {_and(k for k, cls in ctl.KINDS.items() if cls.variants)} "
+                                f"only, not to controller {kind!r}")
+        if variant not in law.variants:
+            raise ScenarioError(f"controller {kind!r}: variant {variant!r} does not exist"
+                                f"{did_you_mean(str(variant), law.variants)} (allowed: {', '.join(law.variants)})")
+        new["variant"] = variant
+    return new
 
 
 _SECTIONS = {"": ("plant", "actuator", "reference", "controller", "simulation", "sensors"),
@@ -868,17 +919,25 @@ def preset(name: str, controller: str | None = None, variant: str | None = None,
     data = copy.deepcopy(PRESETS[name])
     if "build" in data:
         data = {"description": data["description"], **_arm_preset(data.pop("build"))}
-    if controller is not None:
-        if controller not in ctl.KINDS:
-            raise ScenarioError(f"controller {controller!r} does not exist{did_you_mean(controller, ctl.KINDS)} "
-                                f"(allowed: {', '.join(ctl.KINDS)})")
-        if controller != data["controller"]["kind"]:  # the preset's own kind keeps its gains
-            data["controller"] = {"kind": controller}
+    if controller is not None:  # the preset's own kind keeps its gains
+        data["controller"] = switched_controller(data["controller"], controller, variant)
+    elif variant is not None:
+        data["controller"] = switched_controller(data["controller"], data["controller"]["kind"], variant)
     kind = data["controller"]["kind"]
-    if variant is not None:
-        if kind not in ("slnn", "mlnn"):
-            raise ScenarioError(f"variant applies to slnn and mlnn only, not to controller {kind!r}")
-        data["controller"]["variant"] = variant
     data["name"] = f"{name}/{kind}" + (f"/{data['controller']['variant']}" if "variant" in data["controller"] else "")
     scenario = Scenario.from_dict(data)
     return scenario.with_overrides(overrides)
+
+
+def refresh_controllers() -> None:
+    """Make the scenario schema accept every registered law (called by
+    :func:`neuroadapt.laws.register` for a law registered after this module was imported).
+
+    ``Scenario.controller`` is the discriminated union of the registered laws; it is
+    rebuilt in place, so the messages and field paths of a bad ``[controller]`` are the
+    same for a registered law as for a shipped one.  No other model embeds the union
+    (the study files hold kind names, checked against the live registry).
+    """
+    ctl.ControllerConfig = ctl.config_union()
+    Scenario.model_fields["controller"].annotation = ctl.ControllerConfig
+    Scenario.model_rebuild(force=True)

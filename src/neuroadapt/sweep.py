@@ -217,9 +217,11 @@ class Plan:
 
 
 def _base_scenario(d: SweepDef, folder: Path | None, c: ControllerSpec) -> Scenario:
-    variant = c.variant or (d.variant if c.kind in ("slnn", "mlnn") else None)
-    if variant is not None and c.kind not in ("slnn", "mlnn"):
-        raise ScenarioError(f"controller {c.name!r}: variant applies to slnn and mlnn only, not to {c.kind!r}")
+    variants = KINDS[c.kind].variants
+    variant = c.variant or (d.variant if variants else None)
+    if variant is not None and not variants:
+        with_variants = " and ".join(k for k, law in KINDS.items() if law.variants)
+        raise ScenarioError(f"controller {c.name!r}: variant applies to {with_variants} only, not to {c.kind!r}")
     s = d.base.scenario(folder, c.kind, variant)
     return s.with_overrides(c.overrides)
 

@@ -194,23 +194,9 @@ def degradation_statement(items: list[dict], metric: str = "ise", factor: float 
     return out
 
 
-def _g(v) -> str:
-    return "[" + ", ".join(f"{x:.4g}" for x in v) + "]" if isinstance(v, list) else f"{v:.4g}"
-
-
 def gains_statement(plan) -> str:
     """Plain statement of the feedback gains on r of the compared controllers (docs/conventions.md §8.4)."""
-    parts = []
-    for lb, s in plan.bases.items():
-        c = s.controller
-        if c.kind == "mlnn":
-            lo = c.K + c.c_v * c.v_bar ** 2 + c.c_w * c.w_bar ** 2
-            parts.append(f"{lb}: K = {c.K:.4g}, c_v = {c.c_v:.4g}, c_w = {c.c_w:.4g}: K plus the robust terms c_v (v̄ + ‖V̂‖)² + c_w (w̄ + ‖Ŵ‖)², an "
-                         f"effective gain on r of at least K + c_v v̄² + c_w w̄² = {lo:.4g} (and −e)")
-        elif c.kind == "pid":
-            parts.append(f"{lb}: Kp = {_g(c.kp)}, Ki = {_g(c.ki)}, Kd = {_g(c.kd)} on −e")
-        elif hasattr(c, "K"):
-            parts.append(f"{lb}: K = {_g(c.K)} on r")
+    parts = [f"{lb}: {s.controller.gain_text()}" for lb, s in plan.bases.items() if s.controller.gains]
     text = ("The thesis compares controllers at unequal gains: with its gains the multilayer NN's robust "
             "terms give an effective feedback gain on r of at least 70, against K = 5 for the adaptive and "
             "single-layer NN controllers (docs/conventions.md §8.4). A lower error at a higher gain is not a like-for-like win; "

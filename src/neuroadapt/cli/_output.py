@@ -111,24 +111,21 @@ def compare_table(rows: list[dict], title: str) -> Table:
 def gain_note(scenarios: dict, matched: bool = False) -> str | None:
     """The caveat of docs/conventions.md §8.4: the MLNN's robust terms raise its effective gain on r.
 
-    For the MLNN the gain on r is at least K + c_v v̄² + c_w w̄² (the norms of V̂, Ŵ only add
-    to it); for the adaptive, composite and SLNN laws it is K.
+    Each law's least gain on r over a run is its :meth:`~neuroadapt.laws.Law.gain_floor`
+    (the MLNN's K + c_v v̄² + c_w w̄²: the norms of V̂, Ŵ only add to it; the adaptive,
+    composite and SLNN laws' K); the note is given where a law's gain on r varies (its
+    ``gain_floor_text``) and at least two laws have one.
     """
-    gains = {}
-    for label, s in scenarios.items():
-        c = s.controller
-        if c.kind == "mlnn":
-            gains[label] = c.K + c.c_v * c.v_bar ** 2 + c.c_w * c.w_bar ** 2
-        elif c.kind in ("adaptive", "composite", "slnn"):
-            gains[label] = c.K
-    if not any(s.controller.kind == "mlnn" for s in scenarios.values()) or len(gains) < 2:
+    gains = {k: g for k, s in scenarios.items() if (g := s.controller.gain_floor()) is not None}
+    varying = list(dict.fromkeys(t for s in scenarios.values() if (t := s.controller.gain_floor_text)))
+    if not varying or len(gains) < 2:
         return None
-    listed = ", ".join(f"{k} {'≥ ' if scenarios[k].controller.kind == 'mlnn' else ''}{g:g}" for k, g in gains.items())
+    listed = ", ".join(f"{k} {'≥ ' if scenarios[k].controller.gain_floor_text else ''}{g:g}" for k, g in gains.items())
+    why = "; ".join(varying)
     if matched:
-        return (f"After effort matching the effective feedback gain on r is {listed} "
-                "(MLNN: K + c_v v̄² + c_w w̄², its robust terms).")
-    return (f"Unequal gains: the effective feedback gain on r is {listed} (MLNN: K + c_v v̄² + c_w w̄², "
-            "its robust terms); compare error beside effort, or use --match-effort.")
+        return f"After effort matching the effective feedback gain on r is {listed} ({why})."
+    return (f"Unequal gains: the effective feedback gain on r is {listed} ({why}); compare error beside "
+            "effort, or use --match-effort.")
 
 
 def compare_markdown(rows: list[dict], title: str, note: str | None = None) -> str:

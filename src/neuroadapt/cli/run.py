@@ -62,12 +62,9 @@ def _scenario(spec: str, controller: str | None, variant: str | None, sets: list
     if spec in PRESETS:
         return preset(spec, controller=controller, variant=variant, overrides=parse_sets(sets))
     base = load_scenario(spec)
-    over = {}
-    if controller is not None:
-        over["controller.kind"] = controller
-    if variant is not None:
-        over["controller.variant"] = variant
-    return base.with_overrides(over).with_overrides(parse_sets(sets))
+    if controller is not None or variant is not None:
+        base = base.with_controller(controller or base.controller.kind, variant)
+    return base.with_overrides(parse_sets(sets))
 
 
 def run(spec: SpecArg, sets: SetOpt = None, out: OutOpt = None, force: ForceOpt = False,
@@ -185,7 +182,7 @@ def presets(as_json: Annotated[bool, typer.Option("--json", help="Print as JSON.
 def controllers(name: Annotated[Optional[str], typer.Argument(help="Show this controller's fields.")] = None,
                 as_json: Annotated[bool, typer.Option("--json", help="Print as JSON.")] = False) -> None:
     """List the controller kinds, or the fields and defaults of one."""
-    from ..controllers import KINDS, ONE_LINK_DEFAULTS, available
+    from ..controllers import KINDS, available
     from ..docs_gen import type_name
 
     with handle_errors():
@@ -203,8 +200,9 @@ def controllers(name: Annotated[Optional[str], typer.Argument(help="Show this co
                 for f, info in c["fields"].items():
                     field = KINDS[c["name"]].model_fields[f]
                     info["type"] = type_name(field.annotation, field.metadata)
-                    if f in ONE_LINK_DEFAULTS.get(c["name"], {}):
-                        info["one_link_default"] = ONE_LINK_DEFAULTS[c["name"]][f]
+                    one = KINDS[c["name"]].one_link_defaults
+                    if f in one:
+                        info["one_link_default"] = one[f]
             sys.stdout.write(json.dumps(_json_ready(items if name is None else items[0]), indent=2,
                                         ensure_ascii=False) + "\n")
             return
@@ -219,7 +217,7 @@ def controllers(name: Annotated[Optional[str], typer.Argument(help="Show this co
         c = items[0]
         console.print(f"[bold]{c['name']}[/]: {escape(c['description'])}\n  equations {c['equation']}; "
                       f"plants: {', '.join(c['plants'])}\n", highlight=False)
-        one = ONE_LINK_DEFAULTS.get(name, {})
+        one = KINDS[name].one_link_defaults
         for f, info in c["fields"].items():
             field = KINDS[name].model_fields[f]
             extra = f" (one link: {one[f]!r})" if f in one else ""

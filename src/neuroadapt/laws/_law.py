@@ -102,6 +102,12 @@ class Law(Config):
     one_link_defaults: ClassVar[dict[str, Any]] = {}
     #: State name → the field holding its initial value (None: zeros, or :meth:`initial_state`).
     initial_fields: ClassVar[dict[str, str]] = {}
+    #: Where the gain on r changes during a run (:meth:`gain_on_r` of the states), what its
+    #: floor :meth:`gain_floor` is made of, for the reports' unequal-gains note; None: the
+    #: gain on r, if any, is constant.
+    gain_floor_text: ClassVar[str | None] = None
+    #: Fields with one entry per joint (checked against the plant's n by the scenario).
+    joint_fields: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
     def kind_name(cls) -> str:
@@ -111,6 +117,15 @@ class Law(Config):
     def summary(cls) -> str:
         """The one-line description: the first line of the docstring."""
         return (cls.__doc__ or "").strip().splitlines()[0]
+
+    # -- what the scenario checks ----------------------------------------------------------
+    def per_joint(self) -> list[tuple[str, Any]]:
+        """(field path below ``controller.``, value) of every field that must have one entry
+        per joint; by default the ``joint_fields``."""
+        return [(f, getattr(self, f)) for f in self.joint_fields]
+
+    def check(self, ctx: Context) -> None:
+        """Checks that need the plant (ValueError naming the field); by default none."""
 
     # -- what the kernel gets -------------------------------------------------------------
     def values(self, ctx: Context) -> dict[str, Any]:
@@ -170,10 +185,11 @@ class Law(Config):
         return None if g is None else float(g)
 
     def gain_text(self) -> str:
-        """The feedback gains in words, for the reports."""
+        """The feedback gains in words, for the reports: ``name = value`` of each of
+        :attr:`gains`, followed by "on r" where the law has a gain on r."""
         parts = []
         for g in self.gains:
             v = getattr(self, g)
             parts.append(f"{g} = " + ("[" + ", ".join(f"{x:.4g}" for x in v) + "]" if isinstance(v, list)
                                       else f"{v:.4g}"))
-        return ", ".join(parts)
+        return ", ".join(parts) + (" on r" if self.gain_on_r() is not None else "")

@@ -50,6 +50,7 @@ class MLNN(Law):
     estimates = "f through Ŵᵀ σ(V̂ᵀ X)"
     variants = ("thesis", "corrected")
     initial_fields = {"W_hat": "W_hat0", "V_hat": "V_hat0"}
+    gain_floor_text = "MLNN: K + c_v v̄² + c_w w̄², its robust terms"
 
     @field_validator("V_init_scale")
     @classmethod

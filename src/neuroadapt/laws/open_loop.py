@@ -43,6 +43,13 @@ class OpenLoop(Law):
     colour = "#7f7f7f"
     kernel = kernel
     gains = ("amplitude", "offset")
+    joint_fields = ("offset", "amplitude", "omega", "phase")
+
+    def per_joint(self):
+        out = super().per_joint()
+        for i, h in enumerate(self.harmonics):
+            out += [(f"harmonics.{i}.{f}", getattr(h, f)) for f in ("amplitude", "omega", "phase")]
+        return out
 
     def values(self, ctx: Context):
         n = ctx.n

@@ -28,6 +28,7 @@ class PID(Law):
     equations = "(4.2)"
     kernel = kernel
     gains = ("kp", "ki", "kd")
+    joint_fields = ("kp", "ki", "kd")
     one_link_defaults = {"kp": [4.0], "ki": [3.0], "kd": [12.0]}
 
     def values(self, ctx: Context):

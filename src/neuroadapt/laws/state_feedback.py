@@ -64,6 +64,9 @@ class StateFeedback(Law):
             raise ValueError(f"controller.poles = {self.poles} give a non-finite gain K = {K.tolist()}")
         return K
 
+    def check(self, ctx: Context) -> None:
+        self.gain(*ctx.plant.model().state_space())  # the poles must be placeable on this plant
+
     def _gain(self, ctx: Context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         A, B = ctx.plant.model().state_space()
         return self.gain(A, B), A, B
