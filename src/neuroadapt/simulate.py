@@ -17,6 +17,7 @@ from . import metrics as _metrics
 from ._kernels import loop as _l
 from .errors import ScenarioError, SimulationDiverged, SolverFailed
 from .laws import Context
+from .laws._extension import loop_for
 from .scenario import Scenario
 from .sensors import pack_hardware
 
@@ -228,8 +229,9 @@ def _rk4(s: Scenario, a: Assembled):
     rec_x = np.empty((n_rec, a.x0.size))
     rec_aux = np.empty((_l.N_AUX, n_rec, a.n))  # signal-major: each signal contiguous
     acc = np.zeros((_l.N_ACC, a.n))
-    status, k, x = _l.integrate(a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N,
-                                sim.stride, sim.divergence_bound, rec_x, rec_aux, acc, a.sp, a.hs.copy())
+    status, k, x = loop_for(a.ckind).integrate(a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N,
+                                              sim.stride, sim.divergence_bound, rec_x, rec_aux, acc, a.sp,
+                                              a.hs.copy())
     if status != _l.OK:
         raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
     t = np.arange(n_rec) * (sim.dt * sim.stride)
@@ -254,6 +256,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
     t_rec = np.arange(N // sim.stride + 1) * (sim.dt * sim.stride)
     warm = np.zeros(_l.warm_size(a.ckind, a.cp, a.n))
     bound = sim.divergence_bound
+    rhs_only = loop_for(a.ckind).rhs_only
 
     reached = [0.0, a.x0, 0]  # the solver's latest time and state, evaluations so far
     budget = SOLVE_IVP_EVALUATIONS_PER_STEP * max(N, 1000)
@@ -262,7 +265,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
         reached[:] = t, x, reached[2] + 1
         if reached[2] > budget:
             raise _OverBudget
-        dx, _ = _l.rhs_only(t, x, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)
+        dx, _ = rhs_only(t, x, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)
         return dx
 
     def blowup(t, x):
@@ -292,7 +295,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
     X = y_done.T.copy()
     aux = np.empty((_l.N_AUX, t_rec.size, a.n))
     for i, (ti, xi) in enumerate(zip(t_rec, X)):
-        aux[:, i] = _l.rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1][:_l.N_AUX]
+        aux[:, i] = rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1][:_l.N_AUX]
     has_est = s.controller.estimates is not None
     m = _metrics.from_signals(t_rec, aux[_l.E], aux[_l.R], aux[_l.TAU], aux[_l.U],
                               aux[_l.F_HAT] if has_est else None, aux[_l.F_TRUE] if has_est else None,
@@ -438,7 +441,7 @@ def _run_group(group: list[tuple[Scenario, Assembled]]) -> list[BatchItem]:
     k_end = np.zeros(B, dtype=np.int64)
     X_end = np.zeros_like(X0)
     ACC = np.zeros((B, _l.N_ACC, a0.n))
-    _l.integrate_batch(a0.plant, _pad_rows([a.pp for _, a in group]), _pad_rows([a.ap for _, a in group]),
+    loop_for(a0.ckind).integrate_batch(a0.plant, _pad_rows([a.pp for _, a in group]), _pad_rows([a.ap for _, a in group]),
                        _pad_rows([a.rp for _, a in group]), a0.ckind, _pad_rows([a.cp for _, a in group]),
                        X0, dt, n_steps, bound, status, k_end, X_end, ACC,
                        _pad_rows([a.sp for _, a in group]), _pad_rows([a.hs for _, a in group]))

@@ -8,10 +8,10 @@ a module with a :class:`Law` subclass decorated with :func:`register` and its ke
 from __future__ import annotations
 
 from ._law import Context, Law, Packed
-from ._registry import get, laws, register
+from ._registry import get, laws, register, unregister
 from . import pid, state_feedback, adaptive, composite, slnn, mlnn, open_loop  # noqa: E402,F401  (registration order)
 
-__all__ = ["Context", "Law", "Packed", "available", "get", "laws", "register"]
+__all__ = ["Context", "Law", "Packed", "available", "get", "laws", "register", "unregister"]
 
 
 def available() -> list[dict]:

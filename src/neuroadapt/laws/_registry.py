@@ -6,10 +6,16 @@ from ..errors import ScenarioError, did_you_mean
 from ._law import Law
 
 _LAWS: dict[str, type[Law]] = {}
+_SHIPPED = __name__.rpartition(".")[0].rpartition(".")[0] + "._kernels.laws."  # neuroadapt._kernels.laws.
 
 
 def register(cls: type[Law]) -> type[Law]:
     """Add a law (a :class:`Law` subclass with a ``kind`` literal); usable as a decorator.
+
+    A law whose kernel module is not one of :mod:`neuroadapt._kernels.laws` is an
+    extension law: its kernel gives ``CODE`` (>= 100), ``PARAMS`` and ``law``, an
+    ``@njit`` function with the calling convention of :mod:`neuroadapt.laws._extension`;
+    its runs go through a loop built for it once per process (docs/laws.md).
 
     A law registered after :mod:`neuroadapt.scenario` was imported is added to the
     scenario schema as well (:func:`neuroadapt.scenario.refresh_controllers`).
@@ -17,13 +23,39 @@ def register(cls: type[Law]) -> type[Law]:
     kind = cls.kind_name()
     if kind in _LAWS and _LAWS[kind] is not cls:
         raise ValueError(f"controller kind {kind!r} is already registered by {_LAWS[kind].__module__}")
+    code = cls.kernel.CODE
+    for other in _LAWS.values():
+        if other.kernel.CODE == code and other.kind_name() != kind:
+            raise ValueError(f"controller kind {kind!r}: kernel CODE {code} is already that of {other.kind_name()!r}")
+    if not cls.kernel.__name__.startswith(_SHIPPED):
+        # an extension law: its kernel joins the dispatch of the extension loop (_extension)
+        from . import _extension
+
+        _extension.add(code, getattr(cls.kernel, "law", None))
     _LAWS[kind] = cls
+    _refresh()
+    return cls
+
+
+def unregister(kind: str) -> None:
+    """Remove a law registered from outside the package (tests register and remove one);
+    the shipped laws stay."""
+    cls = get(kind)
+    if cls.kernel.__name__.startswith(_SHIPPED):
+        raise ValueError(f"controller kind {kind!r} is a shipped law; it cannot be removed")
+    from . import _extension
+
+    del _LAWS[kind]
+    _extension.remove(cls.kernel.CODE)
+    _refresh()
+
+
+def _refresh() -> None:
     import sys
 
     scenario = sys.modules.get("neuroadapt.scenario")
     if scenario is not None and hasattr(scenario, "refresh_controllers"):
         scenario.refresh_controllers()
-    return cls
 
 
 def laws() -> dict[str, type[Law]]:
