@@ -40,6 +40,7 @@ class OpenLoop(Law):
                         "amplitude [N m], omega [rad/s] and phase [rad] (default 0), one entry per joint each.")
 
     label = "Open loop"
+    equations = "τ_j(t) = offset_j + Σ_k a_jk sin(ω_jk t + φ_jk) (no feedback)"
     colour = "#7f7f7f"
     kernel = kernel
     gains = ("amplitude", "offset")
