@@ -905,9 +905,11 @@ def preset(name: str, controller: str | None = None, variant: str | None = None,
         widths and inverse bounds times c_j = τ_max,j / 10 N m (:func:`scaled_deadzone`).
     controller : str, optional
         Controller kind (see :func:`neuroadapt.controllers.available`); default: the
-        preset's (with the preset's gains; another kind starts from its defaults).
-    variant : {"thesis", "corrected"}, optional
-        For ``slnn`` / ``mlnn``; default ``"thesis"``.
+        preset's (with the preset's gains; another kind starts from its defaults, the
+        rule of :meth:`Scenario.with_controller`).
+    variant : str, optional
+        One of the law's variants (slnn / mlnn: ``"thesis"``, the default, or
+        ``"corrected"``).
     overrides : dict, optional
         Dotted field paths to values, e.g. ``{"simulation.dt": 1e-3}``.
     """
@@ -919,10 +921,8 @@ def preset(name: str, controller: str | None = None, variant: str | None = None,
     data = copy.deepcopy(PRESETS[name])
     if "build" in data:
         data = {"description": data["description"], **_arm_preset(data.pop("build"))}
-    if controller is not None:  # the preset's own kind keeps its gains
-        data["controller"] = switched_controller(data["controller"], controller, variant)
-    elif variant is not None:
-        data["controller"] = switched_controller(data["controller"], data["controller"]["kind"], variant)
+    if controller is not None or variant is not None:  # the preset's own kind keeps its gains
+        data["controller"] = switched_controller(data["controller"], controller or data["controller"]["kind"], variant)
     kind = data["controller"]["kind"]
     data["name"] = f"{name}/{kind}" + (f"/{data['controller']['variant']}" if "variant" in data["controller"] else "")
     scenario = Scenario.from_dict(data)
