@@ -24,15 +24,12 @@ from .errors import ScenarioError, SimulationDiverged
 from .scenario import Scenario
 from .simulate import simulate
 
-GAINS = {"pid": ("kp", "ki", "kd"), "state_feedback": ("K",), "adaptive": ("K",), "composite": ("K",),
-         "slnn": ("K",), "mlnn": ("K", "c_v", "c_w"), "open_loop": ("amplitude", "offset")}
-
-
 def scaled(scenario: Scenario, s: float) -> Scenario:
-    """The scenario with the controller's feedback gains multiplied by ``s``."""
+    """The scenario with the controller's feedback gains (the law's declared
+    :attr:`~neuroadapt.laws.Law.gains`) multiplied by ``s``."""
     c = scenario.controller
     over = {}
-    for g in GAINS[c.kind]:
+    for g in c.gains:
         v = getattr(c, g)
         if v is None:
             continue
@@ -56,6 +53,11 @@ def match_effort(scenario: Scenario, target_rms_tau: float, rtol: float = 0.01,
     """
     if not target_rms_tau > 0:
         raise ScenarioError(f"target RMS torque must be > 0, got {target_rms_tau}")
+    c = scenario.controller
+    if not [g for g in c.gains if getattr(c, g, None) is not None]:
+        raise ScenarioError(f"effort matching scales a law's feedback gains; controller.kind = {c.kind!r} "
+                            "declares none (its gains are not known to neuroadapt), so it cannot be "
+                            "effort-matched: leave it out of --match-effort, or match it by hand")
     lo, hi = bracket
     f_lo, f_hi = _rms_tau(scaled(scenario, lo)), _rms_tau(scaled(scenario, hi))
     # RMS τ may also fall with s on a bracket (an NN's weights grow at a low gain on r)

@@ -57,6 +57,7 @@ class ModelBased(Law):
 
     #: effort matching scales K_p and K_d where given, and ω_n (which sets those not given)
     gains = ("kp", "kd", "omega_n")
+    joint_fields = ("kp", "kd")
 
     def scale(self, ctx: Context) -> np.ndarray:
         """The per-joint factor d_j of the default gains K_p = ω_n² d, K_d = 2 ζ ω_n d."""

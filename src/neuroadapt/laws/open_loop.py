@@ -40,9 +40,17 @@ class OpenLoop(Law):
                         "amplitude [N m], omega [rad/s] and phase [rad] (default 0), one entry per joint each.")
 
     label = "Open loop"
+    equations = "τ_j(t) = offset_j + Σ_k a_jk sin(ω_jk t + φ_jk) (no feedback)"
     colour = "#7f7f7f"
     kernel = kernel
     gains = ("amplitude", "offset")
+    joint_fields = ("offset", "amplitude", "omega", "phase")
+
+    def per_joint(self):
+        out = super().per_joint()
+        for i, h in enumerate(self.harmonics):
+            out += [(f"harmonics.{i}.{f}", getattr(h, f)) for f in ("amplitude", "omega", "phase")]
+        return out
 
     def values(self, ctx: Context):
         n = ctx.n
