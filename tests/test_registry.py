@@ -48,7 +48,7 @@ class POnR(Law):
     k: float = Field(5.0, gt=0, description="Gain on r.")
 
     label = "P on r"
-    colour = "#999933"
+    colour = "#44aa99"
     equations = "τ = −k r"
     kernel = sys.modules[__name__]
     gains = ("k",)
@@ -113,6 +113,8 @@ def test_every_declaration_is_complete(p_on_r):
                 continue
             c = cls() if ctx.n == 2 else cls(**cls.one_link_defaults)
             assert set(c.values(ctx)) == set(cls.kernel.PARAMS), (kind, ctx.n)
+            if cls.kernel.CODE < 0:
+                continue  # no compiled kernel: the python law needs its callable (tests/test_python_law.py)
             packed = c.pack(ctx)
             assert packed.code == cls.kernel.CODE and packed.params[0] == c.alpha
             assert packed.x0.size == sum(int(np.prod(s)) for s in c.state_shapes(ctx).values())

@@ -6,14 +6,20 @@ from ..errors import ScenarioError, did_you_mean
 from ._law import Law
 
 _LAWS: dict[str, type[Law]] = {}
-_SHIPPED = __name__.rpartition(".")[0].rpartition(".")[0] + "._kernels.laws."  # neuroadapt._kernels.laws.
+#: Kernel codes from here on are extension laws' (the shipped dispatch has those below).
+FIRST_EXTENSION_CODE = 100
+
+
+def _is_extension(cls: type[Law]) -> bool:
+    return cls.kernel.CODE >= FIRST_EXTENSION_CODE
 
 
 def register(cls: type[Law]) -> type[Law]:
     """Add a law (a :class:`Law` subclass with a ``kind`` literal); usable as a decorator.
 
-    A law whose kernel module is not one of :mod:`neuroadapt._kernels.laws` is an
-    extension law: its kernel gives ``CODE`` (>= 100), ``PARAMS`` and ``law``, an
+    A law whose kernel ``CODE`` is 100 or more is an extension law (the shipped
+    kernels in :mod:`neuroadapt._kernels.laws` have smaller codes; the python law, with
+    no compiled kernel, has −1): its kernel gives ``CODE``, ``PARAMS`` and ``law``, an
     ``@njit`` function with the calling convention of :mod:`neuroadapt.laws._extension`;
     its runs go through a loop built for it once per process (docs/laws.md).
 
@@ -27,7 +33,7 @@ def register(cls: type[Law]) -> type[Law]:
     for other in _LAWS.values():
         if other.kernel.CODE == code and other.kind_name() != kind:
             raise ValueError(f"controller kind {kind!r}: kernel CODE {code} is already that of {other.kind_name()!r}")
-    if not cls.kernel.__name__.startswith(_SHIPPED):
+    if _is_extension(cls):
         # an extension law: its kernel joins the dispatch of the extension loop (_extension)
         from . import _extension
 
@@ -41,7 +47,7 @@ def unregister(kind: str) -> None:
     """Remove a law registered from outside the package (tests register and remove one);
     the shipped laws stay."""
     cls = get(kind)
-    if cls.kernel.__name__.startswith(_SHIPPED):
+    if not _is_extension(cls):
         raise ValueError(f"controller kind {kind!r} is a shipped law; it cannot be removed")
     from . import _extension
 

@@ -184,7 +184,7 @@ class Python(Law):
     state0: Any = Field(None, description="The state passed to the first call (any value; default none → None).")
 
     label = "Python"
-    colour = "#000000"
+    colour = "#882255"
     equations = "the user's function"
     kernel = kernel
 
