@@ -40,7 +40,9 @@ def main(plot: bool = False) -> None:
     base = na.Scenario.from_toml(SCENARIO)
     results = {}
     for label, (kind, variant, over) in LAWS.items():
-        s = base.with_controller(kind, variant).with_overrides(over)
+        # one step: a PID's default gains are the thesis arm's two, so its seven come with the switch
+        switch = {"controller.kind": kind, **({"controller.variant": variant} if variant else {})}
+        s = base.with_overrides({**switch, **over})
         results[label] = res = na.simulate(s)
         m = res.metrics
         print(f"{label:16s} ISE {m['ise']:.3e} rad² s   max|e| {m['max_e']:.3e} rad   RMS τ {m['rms_tau']:.3g} N m")

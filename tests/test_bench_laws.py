@@ -78,11 +78,11 @@ def test_mlnn_baseline_is_the_thesis_block_for_two_joints(rng):
 
 
 def test_law_not_on_a_chain_is_not_available(monkeypatch):
-    monkeypatch.setitem(ctl.PLANTS, "pid", ("one_link", "two_link"))
+    monkeypatch.setattr(ctl.KINDS["pid"], "plants", ("one_link", "two_link"))
     reason = cl.scenario("pid", 0.01)
     assert isinstance(reason, str) and reason.startswith("not available yet:") and "chain" in reason
     assert "\n" not in reason
-    monkeypatch.delitem(ctl.KINDS, "pid")
+    monkeypatch.setattr(ctl, "KINDS", {k: v for k, v in ctl.KINDS.items() if k != "pid"})
     assert cl.scenario("pid", 0.01) == "not available yet: neuroadapt has no controller kind 'pid'"
     res = cl.run_law_bench(short=True, reps=1, laws=("pid",))
     assert res["laws"]["pid"] == {"available": False, "reason": "not available yet: neuroadapt has no "

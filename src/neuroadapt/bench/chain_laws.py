@@ -125,6 +125,9 @@ class _Loop:
         self.states = a.states
         self.c = s.controller
         self.kind = s.controller.kind
+        # the model-based laws' resolved gains (the defaults come from ω_n, ζ and the model)
+        self.kp_kd = ((np.asarray(a.info["gain_kp"]), np.asarray(a.info["gain_kd"]))
+                      if "gain_kp" in a.info else None)
 
     def reference(self, t):
         arg = self.r_w * t + self.r_ph
@@ -152,7 +155,8 @@ class _Loop:
             tau = -(np.asarray(c.kp) * e + np.asarray(c.ki) * xc + np.asarray(c.kd) * ed)
             return tau, e
         if self.kind == "computed_torque":
-            a = qdd_d - np.asarray(c.kd) * ed - np.asarray(c.kp) * e
+            kp, kd = self.kp_kd if self.kp_kd is not None else (np.asarray(c.kp), np.asarray(c.kd))
+            a = qdd_d - kd * ed - kp * e
             return self.dyn.inverse_dynamics(q, qd, a), xc[:0]
         alpha = c.alpha
         r = ed + alpha * e
