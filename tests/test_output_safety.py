@@ -337,8 +337,8 @@ def test_memory_guard_covers_simulate_and_simulate_batch(monkeypatch):
 
 
 # ---- the kernel cache is private -----------------------------------------------------------------
-PROBE = ("import json, numba, warnings\nwarnings.simplefilter('always')\nfrom neuroadapt._kernels import cache_dir\n"
-         "print(json.dumps({'dir': str(cache_dir()), 'numba': numba.config.CACHE_DIR}))")
+PROBE = ("import json, numba, warnings\nwarnings.simplefilter('always')\nfrom neuroadapt._kernels import CACHE, cache_dir\n"
+         "print(json.dumps({'dir': str(cache_dir()), 'used': CACHE}))")
 
 
 def _probe(cache: Path) -> tuple[dict, str]:
@@ -351,7 +351,7 @@ def _probe(cache: Path) -> tuple[dict, str]:
 def test_cache_dir_is_created_0700(tmp_path):
     cache = tmp_path / "new" / "cache"
     out, err = _probe(cache)
-    assert out["numba"] == out["dir"] and Path(out["dir"]).parent == cache
+    assert out["used"] == out["dir"] and Path(out["dir"]).parent == cache
     assert (cache.stat().st_mode & 0o777) == 0o700
     assert (Path(out["dir"]).stat().st_mode & 0o777) == 0o700
     assert "RuntimeWarning" not in err
@@ -363,5 +363,5 @@ def test_cache_dir_writable_by_others_is_not_used(tmp_path):
     cache.chmod(0o777)
     out, err = _probe(cache)
     assert "not using the kernel cache" in err and str(cache) in err and "writable by group or others" in err
-    assert not out["numba"].startswith(str(cache))
-    assert not Path(out["numba"]).exists()  # the private fallback is removed at exit
+    assert not out["used"].startswith(str(cache))
+    assert not Path(out["used"]).exists()  # the private fallback is removed at exit

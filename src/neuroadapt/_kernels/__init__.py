@@ -19,17 +19,27 @@ reference counting.
 numba keys a cached function on its own source file only, not on the files of the
 functions it calls.  To make a change anywhere in this package invalidate every
 cached kernel, the cache lives in a folder named after a hash of all kernel sources
-and of the numba version; this module sets it before any kernel is decorated, and creates
-it private (mode 0700, see :func:`_private_cache` and docs/security.md).
+and of the numba version, created private (mode 0700, see :func:`_private_cache` and
+docs/security.md).  The package's own compiled functions are sent there by a cache
+locator of their own (:class:`_Locator`, placed first in numba's list); numba's
+``config.CACHE_DIR`` is left as it is, so the user's own ``cache=True`` functions are
+cached where they would be without neuroadapt (``NUMBA_CACHE_DIR`` or ``__pycache__``).
+
+Each real compilation (a cache miss) of one of the package's functions raises numba's
+``numba:compile`` event; at the first one in a process, one INFO message goes to the
+``neuroadapt`` logger (:data:`COMPILING`): the command line shows it on stderr, a library
+user who has not configured logging sees nothing.  A warm cache raises no event.
 """
 
 from __future__ import annotations
 
 import hashlib
+import logging
 import os
 from pathlib import Path
 
 import numba
+from numba.core import caching, event
 
 _HERE = Path(__file__).resolve().parent
 
@@ -42,13 +52,23 @@ def _source_hash() -> str:
     return h.hexdigest()[:16]
 
 
+def _root() -> tuple[str, str]:
+    """The cache's root folder and the variable that named it ("" for the default)."""
+    for var in ("NUMBA_CACHE_DIR", "NEUROADAPT_CACHE_DIR"):
+        if os.environ.get(var):
+            return os.environ[var], var
+    xdg = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(xdg, "neuroadapt"), ""
+
+
 def cache_dir() -> Path:
-    """Folder of the on-disk kernel cache for this exact kernel source."""
-    root = os.environ.get("NEUROADAPT_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
-        "neuroadapt",
-    )
-    return Path(root) / f"kernels-{_source_hash()}"
+    """Folder of the on-disk kernel cache for this exact kernel source.
+
+    ``$NUMBA_CACHE_DIR/kernels-HASH`` if the user has set ``NUMBA_CACHE_DIR`` (the
+    folder they chose for numba's caches), else ``$NEUROADAPT_CACHE_DIR/kernels-HASH``,
+    else ``$XDG_CACHE_HOME/neuroadapt/kernels-HASH`` (``~/.cache`` by default).
+    """
+    return Path(_root()[0]) / f"kernels-{_source_hash()}"
 
 
 def _unsafe(path: Path) -> str | None:
@@ -77,7 +97,8 @@ def _private_cache() -> str:
     import warnings
 
     path = cache_dir()
-    where, fix = path.parent, "chmod go-w it, or set NEUROADAPT_CACHE_DIR to a folder of your own"
+    var = _root()[1] or "NEUROADAPT_CACHE_DIR"
+    where, fix = path.parent, f"chmod go-w it, or set {var} to a folder of your own"
     try:
         path.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
         reason = _unsafe(path.parent)
@@ -87,7 +108,7 @@ def _private_cache() -> str:
             reason = _unsafe(path)
     except OSError as err:
         reason = f"it cannot be created ({err.strerror or err})"
-        fix = "set NEUROADAPT_CACHE_DIR to a folder of your own"
+        fix = f"set {var} to a folder of your own"
     if reason is None:
         return str(path)
     tmp = tempfile.mkdtemp(prefix="neuroadapt-kernels-")
@@ -98,4 +119,51 @@ def _private_cache() -> str:
     return tmp
 
 
-numba.config.CACHE_DIR = _private_cache()
+#: The folder this process caches the package's kernels in (:func:`_private_cache`).
+CACHE = _private_cache()
+_PACKAGE = str(_HERE.parent) + os.sep
+
+#: The message logged (``neuroadapt`` logger, INFO) when this process first compiles one of
+#: the package's functions; ``{cache}`` is :data:`CACHE`.
+COMPILING = ("neuroadapt: compiling the kernels once for this installed version (about a minute on two "
+             "cores; cached in {cache}; `neuroadapt warmup` does it ahead of time)")
+
+
+class _Locator(caching.UserProvidedCacheLocator):
+    """numba cache locator for the package's own functions: :data:`CACHE` (the same
+    sub-folder per source folder numba's user-provided locator uses); None for any
+    other file, which then goes to numba's own locators."""
+
+    def __init__(self, py_func, py_file):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = os.path.join(CACHE, self.get_suitable_cache_subpath(py_file))
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not os.path.abspath(py_file).startswith(_PACKAGE):
+            return None
+        return super(caching.UserProvidedCacheLocator, cls).from_function(py_func, py_file)
+
+
+class _Notice(event.Listener):
+    """Logs :data:`COMPILING` at the first compilation of a package function."""
+
+    done = False
+
+    def on_start(self, ev):
+        d = ev.data.get("dispatcher") if isinstance(ev.data, dict) else None
+        func = getattr(d, "py_func", None)
+        if self.done or func is None:
+            return
+        if os.path.abspath(func.__code__.co_filename).startswith(_PACKAGE):
+            type(self).done = True
+            logging.getLogger("neuroadapt").info(COMPILING.format(cache=CACHE))
+
+    def on_end(self, ev):
+        pass
+
+
+caching.CacheImpl._locator_classes[:] = [
+    _Locator, *(c for c in caching.CacheImpl._locator_classes if c.__name__ != "_Locator")]
+event.register("numba:compile", _Notice())

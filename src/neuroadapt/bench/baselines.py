@@ -8,7 +8,8 @@ Only the initial state (which the thesis does not give; docs/conventions.md §4.
 scenario.
 
 State layouts (the same as neuroadapt's, so that one x0 serves all):
-adaptive ``x = [q (2), q̇ (2), θ̂ (7)]`` (11 states); MLNN
+PID ``x = [q (2), q̇ (2), ∫e dt (2)]`` (6 states); adaptive ``x = [q (2), q̇ (2), θ̂ (7)]``
+(11 states); MLNN
 ``x = [q (2), q̇ (2), vec Ŵ (11 × 2, row-major), vec V̂ (11 × 10, row-major)]`` (136).
 """
 
@@ -102,6 +103,21 @@ def mlnn_controller(w_hat, v_hat, qd, qd_dot, qd_ddot, q, q_dot, variant: str = 
     return w_hat_dot, v_hat_dot, e, r, T
 
 
+def pid_controller(e, e_dot, integral_e):
+    """Two Link PID block (4.2): T = −(K_p e + K_i ∫e dt + K_d ė), the thesis's gains."""
+    kp, ki, kd = np.array([12.0, 6.0]), np.array([3.0, 3.0]), np.array([10.0, 12.0])
+    return -(kp * e + ki * integral_e + kd * e_dot)
+
+
+def rhs_pid(t: float, x: np.ndarray) -> np.ndarray:
+    """ẋ of the two-link PID closed loop (A.5 + Two Link PID + actuator); d/dt ∫e = e."""
+    q, q_dot, integral_e = x[0:2], x[2:4], x[4:6]
+    qd, qd_dot, _ = reference(t)
+    e = q - qd
+    T = pid_controller(e, q_dot - qd_dot, integral_e)
+    return np.concatenate([q_dot, plant(actuator(T, t), q, q_dot), e])
+
+
 def rhs_adaptive(t: float, x: np.ndarray) -> np.ndarray:
     """ẋ of the two-link classical adaptive closed loop (A.5 + A.6 + actuator)."""
     q, q_dot, theta_hat = x[0:2], x[2:4], x[4:11]
@@ -130,7 +146,9 @@ def error(t: float, x: np.ndarray) -> np.ndarray:
 
 
 def make_rhs(case: str):
-    """The right-hand side of a bench case: ``adaptive``, ``mlnn-thesis``, ``mlnn-corrected``."""
+    """The right-hand side of a bench case: ``pid``, ``adaptive``, ``mlnn-thesis``, ``mlnn-corrected``."""
+    if case == "pid":
+        return rhs_pid
     if case == "adaptive":
         return rhs_adaptive
     return make_rhs_mlnn(case.split("-", 1)[1])

@@ -13,7 +13,7 @@ app = typer.Typer(no_args_is_help=True, add_completion=False, pretty_exceptions_
                   help="Simulate, compare, tune and stress-test adaptive and neuroadaptive "
                        "controllers for manipulators with input deadzone.")
 
-_MODULES = ("run", "reproduce", "bench", "sweep", "tune", "models")
+_MODULES = ("run", "reproduce", "bench", "sweep", "tune", "models", "warmup")
 
 for _name in _MODULES:
     try:
@@ -44,9 +44,18 @@ def main() -> None:
     """The ``neuroadapt`` command.  Bad input and divergence have their own messages and
     exit codes (2, 3) in each command; anything else is a bug, reported here in one line
     with exit code 1 (``NEUROADAPT_DEBUG=1`` shows the traceback instead)."""
+    import logging
+
     from ._common import terminate_as_exit
 
     terminate_as_exit()
+    log = logging.getLogger("neuroadapt")  # the kernels' one-line "compiling once" notice
+    if not log.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("%(message)s"))
+        log.addHandler(handler)
+        log.setLevel(logging.INFO)
+        log.propagate = False
     try:
         app()
     except Exception as err:  # the safety net: no command relies on it
