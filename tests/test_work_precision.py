@@ -105,3 +105,36 @@ def test_cli_bad_case_and_disagreement(tmp_path, monkeypatch):
                                  "--cap", "1e-4", "--out", str(out)])
     assert r.exit_code == 1 and "references disagree" in r.output
     assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_capped_stops_a_solve_ivp_run_on_the_compiled_rhs():
+    """The alarm may come while a compiled function returns (numba then reports a
+    SystemError caused by it): still a clean stop."""
+    f = wp._na_ivp(wp.scenario("mlnn-thesis", 5.0), "DOP853", 1e-10, 1e-12, m=100)
+    t0 = time.perf_counter()
+    with pytest.raises(wp._Cap):
+        with wp._capped(0.3):
+            f()
+    assert time.perf_counter() - t0 < 5.0
+
+
+def test_pid_baseline_rhs_equals_kernel_rhs():
+    """The numpy PID closed loop (new for this bench) is the kernel's, at random states."""
+    import numpy as np
+
+    from neuroadapt._kernels import loop as _l
+    from neuroadapt.bench import baselines
+    from neuroadapt.simulate import assemble
+
+    a = assemble(wp.scenario("pid", 1.0))
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        t = rng.uniform(0.0, 10.0)
+        x = a.x0.copy()
+        x[0:2] = rng.uniform(1.0, 4.0, 2)
+        x[2:4] = rng.normal(0.0, 1.0, 2)
+        x[4:6] = rng.normal(0.0, 0.5, 2)
+        warm = np.zeros(_l.warm_size(a.ckind, a.cp, a.n))
+        got = _l.rhs_only(t, x, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[0]
+        want = baselines.rhs_pid(t, x)
+        assert np.allclose(got, want, rtol=1e-11, atol=1e-11 * np.abs(want).max())

@@ -96,7 +96,7 @@ CAP = 20.0
 CHECK = "solve_ivp DOP853 rtol 1e-8 atol 1e-10"
 
 FULL = {"horizon": 10.0, "reps": 5, "cap": CAP, "rk4_m": (5, 10, 20, 40, 80, 160, 320),
-        "rtols": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8), "ref_m": REF_M, "check_cap": 90.0}
+        "rtols": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8), "ref_m": REF_M, "check_cap": 300.0}
 SHORT = {"horizon": 0.2, "reps": 2, "cap": 10.0, "rk4_m": (2, 4, 8, 16),
          "rtols": (1e-3, 1e-5, 1e-7), "ref_m": 256, "check_cap": 10.0}
 
@@ -135,6 +135,10 @@ def _capped(seconds: float):
     signal.setitimer(signal.ITIMER_REAL, seconds)
     try:
         yield
+    except SystemError as err:  # the alarm came while a compiled function was returning
+        if isinstance(err.__cause__, _Cap):
+            raise _Cap from None
+        raise
     finally:
         signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, old)
