@@ -55,7 +55,7 @@ def test_cheapest_table_follows_its_definition(short_pid):
             if not ok:
                 assert got[impl] is None
                 continue
-            best = min(r["median_s"] for r in ok)
+            best = min(r["median_s"] for r in ok)  # short mode: wall time
             assert got[impl]["median_s"] == best and got[impl]["error_rad"] <= target
             if impl.startswith("neuroadapt"):
                 na.append(best)

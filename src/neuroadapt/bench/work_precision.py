@@ -23,12 +23,17 @@ over its own settings (a step, or a tolerance), and measures
   The bench exits 1 when the two independent integrators (RK4 and DOP853) disagree by
   more than :data:`AGREEMENT`; the self-convergence check only limits the targets that
   are resolved.
-* the **wall time**: the median of ``reps`` (5) runs, the implementations taking turns
+* the **time**: the median of ``reps`` (5) runs, the implementations taking turns
   (every setting of every implementation once, then again, …) after one warm-up run of
-  each implementation.  A run that passes the cap (:data:`CAP`, per run) is stopped and the
-  setting recorded as "did not finish in N s", as are the tighter settings of the same
-  implementation (they cost at least as much); a setting whose run diverges or whose
-  solver gives up is recorded as such.
+  each implementation, both as wall time and as CPU time of the process
+  (``time.process_time``; every implementation runs on one thread).  In full mode the
+  tables and the figure use the CPU time: on a shared machine it leaves out the time
+  other processes hold the core, which wall time does not (the wall times are in the
+  tables and files too).  Short mode uses the wall time: its runs last milliseconds, and
+  the process CPU clock of some virtual machines ticks only every 4 ms.  A run that passes the cap (:data:`CAP` seconds of CPU time per run) is stopped
+  and the setting recorded as "did not finish in N s", as are the tighter settings of
+  the same implementation (they cost at least as much); a setting whose run diverges or
+  whose solver gives up is recorded as such.
 
 Implementations (a case without a numpy baseline has the first two only):
 
@@ -96,9 +101,9 @@ CAP = 20.0
 CHECK = "solve_ivp DOP853 rtol 1e-8 atol 1e-10"
 
 FULL = {"horizon": 10.0, "reps": 5, "cap": CAP, "rk4_m": (5, 10, 20, 40, 80, 160, 320),
-        "rtols": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8), "ref_m": REF_M, "check_cap": 300.0}
+        "rtols": (1e-3, 1e-4, 1e-5, 1e-6, 1e-7), "ref_m": REF_M, "check_cap": 300.0, "clock": "cpu"}
 SHORT = {"horizon": 0.2, "reps": 2, "cap": 10.0, "rk4_m": (2, 4, 8, 16),
-         "rtols": (1e-3, 1e-5, 1e-7), "ref_m": 256, "check_cap": 10.0}
+         "rtols": (1e-3, 1e-5, 1e-7), "ref_m": 256, "check_cap": 10.0, "clock": "wall"}
 
 #: The implementations, in the order of the table and the figure.
 NA_RK4 = "neuroadapt RK4"
@@ -118,9 +123,10 @@ class _Cap(BaseException):
 
 @contextlib.contextmanager
 def _capped(seconds: float):
-    """Stop the block with :class:`_Cap` after ``seconds`` of wall time (SIGALRM timer;
-    where that is unavailable, or off the main thread, the run completes and is judged by
-    its time afterwards)."""
+    """Stop the block with :class:`_Cap` after ``seconds`` of CPU time of this process
+    (the ``ITIMER_PROF`` timer, SIGPROF: on a shared machine the time other processes hold
+    the core does not count against a run; where it is unavailable, or off the main
+    thread, the run completes and is judged by its time afterwards)."""
     import threading
 
     usable = hasattr(signal, "setitimer") and threading.current_thread() is threading.main_thread()
@@ -131,8 +137,8 @@ def _capped(seconds: float):
     def _raise(signum, frame):
         raise _Cap
 
-    old = signal.signal(signal.SIGALRM, _raise)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+    old = signal.signal(signal.SIGPROF, _raise)
+    signal.setitimer(signal.ITIMER_PROF, seconds)
     try:
         yield
     except SystemError as err:  # the alarm came while a compiled function was returning
@@ -140,8 +146,8 @@ def _capped(seconds: float):
             raise _Cap from None
         raise
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        signal.setitimer(signal.ITIMER_PROF, 0)
+        signal.signal(signal.SIGPROF, old)
 
 
 @dataclass
@@ -152,7 +158,8 @@ class _Setting:
     run: Callable[[], np.ndarray]  # → q on the 0.01 s grid, (n_grid, n)
     status: str = "ok"  # ok, dnf, diverged, failed
     note: str = ""
-    times: list = field(default_factory=list)
+    times: list = field(default_factory=list)  # wall [s]
+    cpu: list = field(default_factory=list)  # CPU time of the process [s]
     error: float = math.nan
 
 
@@ -233,7 +240,7 @@ def _timed(st: _Setting, cap: float) -> np.ndarray | None:
     """One run of a setting under the cap; updates its status; returns q or None."""
     from ..errors import SimulationDiverged, SolverFailed
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         with _capped(cap):
             q = st.run()
@@ -246,11 +253,12 @@ def _timed(st: _Setting, cap: float) -> np.ndarray | None:
     except SimulationDiverged as err:
         st.status, st.note = "diverged", str(err).splitlines()[0][:300]
         return None
-    wall = time.perf_counter() - t0
-    if wall > cap:  # where the alarm could not stop it
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if cpu > cap:  # where the timer could not stop it
         st.status, st.note = "dnf", f"did not finish in {cap:g} s"
         return None
     st.times.append(wall)
+    st.cpu.append(cpu)
     return q
 
 
@@ -309,34 +317,41 @@ def _bench_case(case: str, cfg: dict, have_control: bool, log) -> dict:
     floor = 3 * agreement
     rows = []
     for st in settings:
-        med = statistics.median(st.times) if st.status == "ok" and st.times else None
+        done = st.status == "ok" and st.times
         rows.append({"impl": st.impl, "setting": st.name, "value": st.value, "status": st.status,
-                     "note": st.note, "median_s": med, "runs_s": list(st.times),
+                     "note": st.note, "median_s": statistics.median(st.times) if done else None,
+                     "cpu_median_s": statistics.median(st.cpu) if done else None,
+                     "runs_s": list(st.times), "cpu_runs_s": list(st.cpu),
                      "error_rad": st.error if st.status == "ok" else None,
                      "at_reference_floor": bool(st.status == "ok" and st.error <= floor)})
     return {"scenario": s.name, "horizon_s": cfg["horizon"], "reference": {
                 "rk4_dt": GRID / cfg["ref_m"], "rk4_s": ref_s, "check": check,
                 "check_s": chk_s, "agreement_rad": agreement},
             "observed_order_rk4": _observed_order(settings, agreement), "impls": impls, "rows": rows,
-            "resolved": {f"{t:g}": agreement <= t / 10 for t in TARGETS}, "cheapest": cheapest(rows, impls)}
+            "resolved": {f"{t:g}": agreement <= t / 10 for t in TARGETS}, "cheapest": cheapest(rows, impls, _KEY[cfg["clock"]]),
+            "cheapest_wall": cheapest(rows, impls, "median_s"), "cheapest_cpu": cheapest(rows, impls, "cpu_median_s")}
 
 
-def cheapest(rows: list[dict], impls: list[str]) -> dict:
-    """For each target error: each implementation's cheapest median time reaching it
-    (None if no finished setting does) and its ratio to neuroadapt's cheapest."""
+_KEY = {"cpu": "cpu_median_s", "wall": "median_s"}
+
+
+def cheapest(rows: list[dict], impls: list[str], key: str = "cpu_median_s") -> dict:
+    """For each target error: each implementation's cheapest median time (``key``: CPU
+    ``cpu_median_s`` or wall ``median_s``) reaching it (None if no finished setting
+    does), and its ratio to neuroadapt's cheapest."""
     out = {}
     for target in TARGETS:
         best = {}
         for impl in impls:
-            ok = [r for r in rows if r["impl"] == impl and r["status"] == "ok" and r["median_s"] is not None
+            ok = [r for r in rows if r["impl"] == impl and r["status"] == "ok" and r[key] is not None
                   and r["error_rad"] <= target]
-            best[impl] = min(ok, key=lambda r: r["median_s"]) if ok else None
-        na = [b["median_s"] for i, b in best.items() if i.startswith("neuroadapt") and b is not None]
+            best[impl] = min(ok, key=lambda r: r[key]) if ok else None
+        na = [b[key] for i, b in best.items() if i.startswith("neuroadapt") and b is not None]
         ref = min(na) if na else None
         out[f"{target:g}"] = {
-            impl: None if b is None else {"median_s": b["median_s"], "setting": f"{b['setting']} {b['value']:.3g}",
-                                          "error_rad": b["error_rad"],
-                                          "ratio": None if ref is None else b["median_s"] / ref}
+            impl: None if b is None else {"median_s": b[key], "wall_s": b["median_s"],
+                                          "setting": f"{b['setting']} {b['value']:.3g}", "error_rad": b["error_rad"],
+                                          "ratio": b[key] / ref if ref else None}
             for impl, b in best.items()}
     return out
 
@@ -383,6 +398,9 @@ def run(short: bool = False, reps: int | None = None, cap: float | None = None,
     return res
 
 
+_CLOCK = {"cpu": "CPU time of the process", "wall": "wall time"}
+
+
 def _fmt_s(x: float) -> str:
     return f"{x:.3g} s"
 
@@ -391,8 +409,10 @@ def markdown(res: dict) -> str:
     """The cheapest-time tables (one per case) and the reference agreements, as Markdown."""
     m = res["machine"]
     lines = [f"Work-precision bench ({res['mode']} mode, {res['settings']['horizon']:g} s horizons, median of "
-             f"{res['settings']['reps']}, cap {res['settings']['cap']:g} s per run; {m['cpu']}, {m['cores']} cores, "
-             f"load {m.get('load_average_start')} → {m.get('load_average_end')})", ""]
+             f"{res['settings']['reps']}, cap {res['settings']['cap']:g} s CPU per run; {m['cpu']}, {m['cores']} cores, "
+             f"load {m.get('load_average_start')} → {m.get('load_average_end')})", "",
+             f"Each cell: the cheapest median {_CLOCK[res['settings']['clock']]} reaching the error (× neuroadapt's "
+             "cheapest; the setting; the median wall time of that setting).", ""]
     for case, c in res["cases"].items():
         ref = c["reference"]
         p = c["observed_order_rk4"]
@@ -413,8 +433,8 @@ def markdown(res: dict) -> str:
                     cells.append(f"not reached ({dnf[0]['note'].split(' (')[0]} at {dnf[0]['setting']} "
                                  f"{dnf[0]['value']:.3g})" if dnf else "not reached")
                 else:
-                    ratio = f", {b['ratio']:.3g}×" if b["ratio"] is not None else ""
-                    cells.append(f"{_fmt_s(b['median_s'])} ({b['setting']}{ratio})")
+                    ratio = f"{b['ratio']:.3g}×, " if b["ratio"] is not None else ""
+                    cells.append(f"{_fmt_s(b['median_s'])} ({ratio}{b['setting']}; wall {_fmt_s(b['wall_s'])})")
             lines.append(f"| {impl} | " + " | ".join(cells) + " |")
         lines.append("")
     for case, why in res["skipped"].items():
@@ -427,7 +447,8 @@ def _csv_rows(res: dict) -> list[dict]:
     for case, c in res["cases"].items():
         for r in c["rows"]:
             out.append({"case": case, "implementation": r["impl"], "setting": r["setting"], "value": r["value"],
-                        "status": r["status"], "median_s": r["median_s"], "error_rad": r["error_rad"],
+                        "status": r["status"], "cpu_median_s": r["cpu_median_s"], "wall_median_s": r["median_s"],
+                        "error_rad": r["error_rad"],
                         "at_reference_floor": r["at_reference_floor"], "note": r["note"],
                         "runs_s": " ".join(f"{x:.6g}" for x in r["runs_s"])})
     return out
@@ -440,7 +461,8 @@ def _cheapest_rows(res: dict) -> list[dict]:
             row = {"case": case, "implementation": impl, "observed_order_rk4": c["observed_order_rk4"]}
             for t in TARGETS:
                 b = c["cheapest"][f"{t:g}"][impl] if c["resolved"][f"{t:g}"] else None
-                row[f"time_s_at_{t:g}"] = None if b is None else b["median_s"]
+                row[f"cpu_s_at_{t:g}"] = None if b is None else b["median_s"]
+                row[f"wall_s_at_{t:g}"] = None if b is None else b["wall_s"]
                 row[f"setting_at_{t:g}"] = None if b is None else b["setting"]
                 row[f"ratio_at_{t:g}"] = None if b is None else b["ratio"]
             out.append(row)
@@ -471,7 +493,7 @@ def figure(res: dict):
             rows = [r for r in c["rows"] if r["impl"] == impl]
             ok = [r for r in rows if r["status"] == "ok" and r["error_rad"] and r["error_rad"] > 0]
             if ok:
-                ax.loglog([r["median_s"] for r in ok], [r["error_rad"] for r in ok], marker=marker[impl],
+                ax.loglog([r[_KEY[res["settings"]["clock"]]] for r in ok], [r["error_rad"] for r in ok], marker=marker[impl],
                           color=colour[impl], linestyle="--" if "solve_ivp" in impl else "-", label=impl,
                           markersize=4)
         for t in TARGETS:
@@ -479,14 +501,14 @@ def figure(res: dict):
         ax.axvline(cap, color="#7f7f7f", linewidth=0.6, linestyle="-.")
         ax.axhspan(1e-16, 3 * c["reference"]["agreement_rad"], color="#7f7f7f", alpha=0.12, linewidth=0)
         ax.set_title(f"{case} ({c['scenario']}, {c['horizon_s']:g} s)", fontsize=10)
-        ax.set_xlabel("wall time, median [s]")
+        ax.set_xlabel(f"{res['settings']['clock'].replace('cpu', 'CPU')} time, median [s]")
         ax.set_ylabel("max |q − q_ref| [rad]")
         lo = min((r["error_rad"] for r in c["rows"] if r["error_rad"]), default=1e-8)
         ax.set_ylim(max(lo / 3, 1e-10), None)
         ax.grid(True, which="major", linewidth=0.3)
         if k == 0 and ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="best")
-    fig.suptitle(f"Work-precision: error against wall time (cap {cap:g} s per run dash-dotted; shaded: below the "
+    fig.suptitle(f"Work-precision: error against time (cap {cap:g} s CPU per run dash-dotted; shaded: below the "
                  "references' agreement)", fontsize=10)
     return fig
 

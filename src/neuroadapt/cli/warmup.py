@@ -23,6 +23,7 @@ def register(app: typer.Typer) -> None:
                 bar.update(task, completed=done, total=total, description=shown(label))
 
             res = warm(progress)
-        what = (f"compiled {res['compiled']} functions" if res["compiled"] else "all kernels were already cached")
+        n = res["compiled"]
+        what = f"compiled {n} function{'s' if n != 1 else ''}" if n else "all kernels were already cached"
         console.print(f"warmup: {res['jobs']} scenarios and paths, {what}, {res['seconds']:.1f} s; cache: "
                       f"{shown(res['cache'])}", highlight=False, soft_wrap=True)
