@@ -88,6 +88,7 @@ def test_without_numba_cache_dir_user_code_is_untouched(user_code):
 
 def test_warmup_covers_the_shipped_scenarios():
     from neuroadapt.controllers import PLANTS
+    from neuroadapt.errors import ScenarioError
     from neuroadapt.scenario import PRESETS, preset
     from neuroadapt.warmup import jobs
 
@@ -98,7 +99,7 @@ def test_warmup_covers_the_shipped_scenarios():
             if kind in plants and law not in ("slnn", "mlnn"):
                 try:
                     s = preset(name, controller=law)
-                except Exception:  # the law does not validate on this preset
+                except (ScenarioError, ValueError):  # the law does not validate on this preset
                     continue
                 assert s.name in labels
     assert {"thesis-2link/mlnn/thesis", "thesis-2link/mlnn/corrected", "panda-track/pid"} <= labels

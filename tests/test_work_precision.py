@@ -77,10 +77,9 @@ def test_cap_records_did_not_finish(tmp_path):
 
 def test_capped_stops_a_python_loop():
     t0 = time.perf_counter()
-    with pytest.raises(wp._Cap):
-        with wp._capped(0.05):
-            while True:
-                sum(range(100))
+    with pytest.raises(wp._Cap), wp._capped(0.05):
+        while True:
+            sum(range(100))
     assert time.perf_counter() - t0 < 2.0
 
 
@@ -91,7 +90,8 @@ def test_cli_writes_the_folder(tmp_path):
     assert r.exit_code == 0, r.output
     for name in ("work_precision.png", "cheapest.md", "cheapest.csv", "settings.csv", "results.json"):
         assert (out / name).stat().st_size > 0, name
-    rows = list(csv.DictReader(open(out / "settings.csv")))
+    with open(out / "settings.csv") as f:
+        rows = list(csv.DictReader(f))
     assert {r["status"] for r in rows if r["implementation"].startswith("scipy")} == {"dnf"}
     assert json.loads((out / "results.json").read_text())["cases"]["pid"]["reference"]["agreement_rad"] < 1e-7
 
@@ -112,9 +112,8 @@ def test_capped_stops_a_solve_ivp_run_on_the_compiled_rhs():
     SystemError caused by it): still a clean stop."""
     f = wp._na_ivp(wp.scenario("mlnn-thesis", 5.0), "DOP853", 1e-10, 1e-12, m=100)
     t0 = time.perf_counter()
-    with pytest.raises(wp._Cap):
-        with wp._capped(0.3):
-            f()
+    with pytest.raises(wp._Cap), wp._capped(0.3):
+        f()
     assert time.perf_counter() - t0 < 5.0
 
 

@@ -13,7 +13,7 @@ the horizon or the gains, so a few steps compile exactly what a full run needs.
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 #: Steps of each warm-up run.
 STEPS = 4

@@ -70,8 +70,8 @@ import statistics
 import sys
 import time
 from dataclasses import dataclass, field
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
@@ -295,9 +295,8 @@ def _bench_case(case: str, cfg: dict, have_control: bool, log) -> dict:
     impls = list(dict.fromkeys(st.impl for st in settings))
     for impl in impls:  # warm-up (compilation, imports) at the loosest setting, not timed
         first = next(st for st in settings if st.impl == impl)
-        with contextlib.suppress(Exception, _Cap):
-            with _capped(cap):
-                first.run()
+        with contextlib.suppress(Exception, _Cap), _capped(cap):
+            first.run()
     for rep in range(cfg["reps"]):
         for impl in impls:  # the implementations take turns
             mine = [st for st in settings if st.impl == impl]
