@@ -141,10 +141,13 @@ def _capped(seconds: float):
     signal.setitimer(signal.ITIMER_PROF, seconds)
     try:
         yield
-    except SystemError as err:  # the alarm came while a compiled function was returning
-        if isinstance(err.__cause__, _Cap):
-            raise _Cap from None
-        raise
+    except SystemError as err:  # the timer fired while a compiled function was returning
+        cause = err
+        while cause is not None and not isinstance(cause, _Cap):  # possibly through several
+            cause = cause.__cause__ or cause.__context__
+        if cause is None:
+            raise
+        raise _Cap from None
     finally:
         signal.setitimer(signal.ITIMER_PROF, 0)
         signal.signal(signal.SIGPROF, old)
