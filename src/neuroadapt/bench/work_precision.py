@@ -388,7 +388,7 @@ def run(short: bool = False, reps: int | None = None, cap: float | None = None,
         try:
             scenario(case, cfg["horizon"])
         except (ScenarioError, ValueError) as err:
-            res["skipped"][case] = str(err).splitlines()[0][:300]
+            res["skipped"][case] = " ".join(str(err).split())[:300]
             log(f"  {case}: skipped ({res['skipped'][case]})")
             continue
         res["cases"][case] = r = _bench_case(case, cfg, have_control, log)
@@ -403,6 +403,10 @@ def run(short: bool = False, reps: int | None = None, cap: float | None = None,
 _CLOCK = {"cpu": "CPU time of the process", "wall": "wall time"}
 
 
+def _load(avg) -> str:
+    return "n/a" if not avg else " / ".join(f"{x:.1f}" for x in avg)
+
+
 def _fmt_s(x: float) -> str:
     return f"{x:.3g} s"
 
@@ -412,7 +416,7 @@ def markdown(res: dict) -> str:
     m = res["machine"]
     lines = [f"Work-precision bench ({res['mode']} mode, {res['settings']['horizon']:g} s horizons, median of "
              f"{res['settings']['reps']}, cap {res['settings']['cap']:g} s CPU per run; {m['cpu']}, {m['cores']} cores, "
-             f"load {m.get('load_average_start')} → {m.get('load_average_end')})", "",
+             f"load average {_load(m.get('load_average_start'))} → {_load(m.get('load_average_end'))})", "",
              f"Each cell: the cheapest median {_CLOCK[res['settings']['clock']]} reaching the error (× neuroadapt's "
              "cheapest; the setting; the median wall time of that setting).", ""]
     for case, c in res["cases"].items():
@@ -510,8 +514,8 @@ def figure(res: dict):
         ax.grid(True, which="major", linewidth=0.3)
         if k == 0 and ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7, loc="best")
-    fig.suptitle(f"Work-precision: error against time (cap {cap:g} s CPU per run dash-dotted; shaded: below the "
-                 "references' agreement)", fontsize=10)
+    fig.suptitle(f"Work-precision: error against time\n(targets dotted; cap {cap:g} s CPU per run dash-dotted; "
+                 "shaded: below the references' agreement)", fontsize=9)
     return fig
 
 
