@@ -129,7 +129,12 @@ COMPILING = ("neuroadapt: compiling the kernels once for this installed version 
              "cores; cached in {cache}; `neuroadapt warmup` does it ahead of time)")
 
 
-class _Locator(caching.UserProvidedCacheLocator):
+# numba ≥ 0.59 names these without the leading underscore
+_UserLocator = getattr(caching, "UserProvidedCacheLocator", None) or caching._UserProvidedCacheLocator
+_CacheImpl = getattr(caching, "CacheImpl", None) or caching._CacheImpl
+
+
+class _Locator(_UserLocator):
     """numba cache locator for the package's own functions: :data:`CACHE` (the same
     sub-folder per source folder numba's user-provided locator uses); None for any
     other file, which then goes to numba's own locators."""
@@ -143,7 +148,7 @@ class _Locator(caching.UserProvidedCacheLocator):
     def from_function(cls, py_func, py_file):
         if not os.path.abspath(py_file).startswith(_PACKAGE):
             return None
-        return super(caching.UserProvidedCacheLocator, cls).from_function(py_func, py_file)
+        return super(_UserLocator, cls).from_function(py_func, py_file)
 
 
 class _Notice(event.Listener):
@@ -164,6 +169,5 @@ class _Notice(event.Listener):
         pass
 
 
-caching.CacheImpl._locator_classes[:] = [
-    _Locator, *(c for c in caching.CacheImpl._locator_classes if c.__name__ != "_Locator")]
+_CacheImpl._locator_classes[:] = [_Locator, *(c for c in _CacheImpl._locator_classes if c.__name__ != "_Locator")]
 event.register("numba:compile", _Notice())
