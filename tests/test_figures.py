@@ -122,12 +122,12 @@ def test_run_and_compare_figures(tmp_path):
 
 
 def test_sweep_figures(tmp_path):
-    from neuroadapt import sweep
+    from neuroadapt import sweep, sweep_report
 
     d = {"name": "fig", "samples": 4, "seed": 1, "chunk_size": 4, "base": {"preset": "thesis-2link", "overrides": SHORT},
          "controllers": ["pid", "adaptive", {"kind": "mlnn", "variant": "corrected"}],
          "params": [{"path": "actuator.deadzone.d_plus", "kind": "uniform", "low": 0.3, "high": 0.4}]}
-    sweep.run(sweep.from_dict(d), tmp_path / "out", progress=False)
+    sweep.run(sweep.from_dict(d), tmp_path / "out", progress=False, report=sweep_report.write_outputs)
     pngs = sorted((tmp_path / "out" / "figures").glob("*.png"))
     assert len(pngs) == 5
     described = [check_axes(p) for p in pngs]

@@ -406,7 +406,7 @@ def test_sweep_documents(text):
 
         def run():
             d, folder = sw.load(path)
-            sw.run(d, Path(tmp) / "out", folder=folder, progress=False, report=False)
+            sw.run(d, Path(tmp) / "out", folder=folder, progress=False)
 
         call("sweep", run)
 

@@ -192,9 +192,9 @@ def test_sweep_and_tune_refuse_a_foreign_folder(tmp_path):
 
     out = tmp_path / "sw"
     d, _ = sw.load(sweep)
-    sw.run(d, out, progress=False, report=False)
+    sw.run(d, out, progress=False)
     assert _outdir.marker_command(out) == "sweep" and (out / "samples.parquet").is_file()
-    sw.run(d, out, progress=False, report=False)
+    sw.run(d, out, progress=False)
     tune = Path(__file__).parents[1] / "examples" / "tune" / "pid-1link.toml"
     res = invoke("tune", str(tune), "--out", str(p), "--trials", "1")
     assert res.exit_code == 2 and str(p) in said(res) and tree(p) == before

@@ -14,7 +14,7 @@ import pytest
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt import sampling, sweep
+from neuroadapt import sampling, sweep, sweep_report, sweep_stats
 from neuroadapt.cli import app
 
 runner = CliRunner()
@@ -57,7 +57,7 @@ def digest(path: Path) -> str:
 def reference(tmp_path_factory):
     """One uninterrupted run of the default definition."""
     out = tmp_path_factory.mktemp("ref") / "out"
-    sweep.run(sweep.from_dict(definition()), out, progress=False)
+    sweep.run(sweep.from_dict(definition()), out, progress=False, report=sweep_report.write_outputs)
     return out
 
 
@@ -143,10 +143,9 @@ def test_replay_equals_its_row(reference, controller):
 
 def test_independent_of_chunk_size_and_workers(reference, tmp_path):
     ref = pd.read_parquet(reference / "samples.parquet")
-    sweep.run(sweep.from_dict(definition(chunk_size=1)), tmp_path / "c1", progress=False, report=False)
+    sweep.run(sweep.from_dict(definition(chunk_size=1)), tmp_path / "c1", progress=False)
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "c1" / "samples.parquet"), ref, check_exact=True)
-    sweep.run(sweep.from_dict(definition(chunk_size=100)), tmp_path / "c100", workers=2, progress=False,
-              report=False)
+    sweep.run(sweep.from_dict(definition(chunk_size=100)), tmp_path / "c100", workers=2, progress=False)
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "c100" / "samples.parquet"), ref, check_exact=True)
 
 
@@ -167,7 +166,7 @@ def test_resume_skips_finished_chunks(reference, tmp_path):
     killed.wait()  # its PID is no process's now
     half = out / "parts" / f".chunk-000002.parquet.tmp-{killed.pid}"
     half.write_bytes(b"half-written by a killed run")
-    sweep.run(sweep.from_dict(definition()), out, progress=False, report=False)
+    sweep.run(sweep.from_dict(definition()), out, progress=False)
     assert not half.exists()
     assert digest(out / "samples.parquet") == digest(reference / "samples.parquet")
     assert {p.name: p.stat().st_mtime_ns for p in sorted((out / "parts").glob("chunk-*.parquet"))[1:]} == kept
@@ -233,7 +232,7 @@ def test_effort_matching_reaches_target(tmp_path):
     target, rtol = 20.0, 0.01
     d = sweep.from_dict(definition(samples=2, chunk_size=2, match_effort=target, effort_rtol=rtol,
                                    params=PARAMS[:1]))
-    out = sweep.run(d, tmp_path / "o", progress=False)
+    out = sweep.run(d, tmp_path / "o", progress=False, report=sweep_report.write_outputs)
     m = json.loads((out / "sweep.json").read_text())
     plan = sweep.load_plan(out)
     for lb, kind in (("pid", "pid"), ("adaptive", "adaptive")):
@@ -310,7 +309,7 @@ def test_all_diverged_still_summarised(tmp_path):
     """Every run beyond a 1 rad bound (q_d starts at 2.5 rad): rate 1, no statistics, no crash."""
     d = sweep.from_dict(definition(samples=2, params=[
         {"path": "simulation.divergence_bound", "kind": "choice", "values": [1.0]}]))
-    out = sweep.run(d, tmp_path / "o", progress=False)
+    out = sweep.run(d, tmp_path / "o", progress=False, report=sweep_report.write_outputs)
     df = pd.read_parquet(out / "samples.parquet")
     assert (df["status"] == "diverged").all() and (df["t_diverged"] <= 1e-3).all()
     summ = pd.read_csv(out / "summary.csv")
@@ -331,7 +330,7 @@ def test_effort_matching_on_a_falling_branch(tmp_path):
     d = sweep.from_dict(definition(samples=1, match_effort=target, params=PARAMS[:1],
                                    base={"preset": "thesis-2link", "overrides": over},
                                    controllers=[{"kind": "slnn", "effort_bracket": [0.1, 3.0]}]))
-    out = sweep.run(d, tmp_path / "o", progress=False, report=False)
+    out = sweep.run(d, tmp_path / "o", progress=False)
     plan = sweep.load_plan(out)
     assert 0.1 < plan.effort["slnn"]["scale"] < 3.0
     assert abs(na.simulate(plan.bases["slnn"]).metrics["rms_tau"] - target) <= 0.01 * target
@@ -343,7 +342,7 @@ def test_realism_fields_are_sweepable(tmp_path):
     d = sweep.from_dict(definition(samples=3, controllers=["pid"], base={"preset": "thesis-2link", "overrides": over},
                                    params=[{"path": "sensors.noise_q", "kind": "uniform", "low": 0.0, "high": 0.01},
                                            {"path": "sensors.seed", "kind": "integers", "low": 0, "high": 1000}]))
-    out = sweep.run(d, tmp_path / "o", progress=False, report=False)
+    out = sweep.run(d, tmp_path / "o", progress=False)
     df = pd.read_parquet(out / "samples.parquet")
     assert df["in:sensors.seed"].dtype == "int64" and df["in:sensors.seed"].between(0, 1000).all()
     assert df["in:sensors.noise_q"].between(0.0, 0.01).all()
@@ -380,7 +379,6 @@ def test_base_file_and_labelled_controllers(tmp_path):
 def test_degradation_along_a_swept_field():
     """The width at which each controller's median first exceeds 2 × its nominal value,
     on a constructed table whose medians are known."""
-    from neuroadapt import sweep_report
 
     d = sweep.from_dict(definition(samples=8, controllers=["pid", "adaptive", "mlnn"], params=[
         {"path": "actuator.deadzone.d_plus", "kind": "grid", "values": [0.35, 1.0, 2.0, 4.0]},
@@ -398,7 +396,7 @@ def test_degradation_along_a_swept_field():
                                  "in:actuator.deadzone.d_plus": x, "in:actuator.inverse.enabled": inv,
                                  "in:actuator.deadzone.d_minus": -0.2})
     df = pd.DataFrame(rows)
-    items = sweep_report.degradation(plan, df)
+    items = sweep_stats.degradation(plan, df)
     got = {(it["controller"], it["group"]["actuator.inverse.enabled"]): it for it in items}
     assert {it["field"] for it in items} == {"actuator.deadzone.d_plus"}  # the grid field, not the random one
     assert got[("pid", True)]["nominal"] == pytest.approx(1.35)

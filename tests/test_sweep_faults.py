@@ -62,7 +62,7 @@ def reference(tmp_path_factory):
     """The uninterrupted local default run (also compiles / loads the kernels once)."""
     na.simulate(na.preset("thesis-2link", controller="mlnn", overrides={"simulation.horizon": 0.01}))
     out = tmp_path_factory.mktemp("ref") / "out"
-    sweep.run(sweep.from_dict(DEF), out, progress=False, report=False)
+    sweep.run(sweep.from_dict(DEF), out, progress=False)
     return out
 
 
@@ -78,7 +78,7 @@ def sweep_file(tmp_path_factory):
 @pytest.mark.parametrize("n", [2, 1])
 def test_local_cluster_gives_the_same_table(reference, tmp_path, n):
     out = tmp_path / "out"
-    sweep.run(sweep.from_dict(DEF), out, scheduler=f"local:{n}", progress=False, report=False)
+    sweep.run(sweep.from_dict(DEF), out, scheduler=f"local:{n}", progress=False)
     assert sha(out / "samples.parquet") == sha(reference / "samples.parquet")
 
 
@@ -114,8 +114,7 @@ def test_killed_dask_worker_is_survived(reference, tmp_path):
 
         def drive():
             try:
-                sweep.run(sweep.from_dict(DEF), out, scheduler=cluster.scheduler_address, progress=False,
-                          report=False)
+                sweep.run(sweep.from_dict(DEF), out, scheduler=cluster.scheduler_address, progress=False)
             except BaseException as err:  # noqa: BLE001 - reported below
                 errors.append(err)
 
@@ -225,7 +224,7 @@ def test_invalid_sample_on_dask_stops_the_sweep_naming_it(tmp_path):
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", host="127.0.0.1",
                       dashboard_address=None) as cluster:
         with pytest.raises(na.ScenarioError, match=rf"sample {bad} \(controller 'adaptive'\) is not a valid"):
-            sweep.run(d, out, scheduler=cluster.scheduler_address, progress=False, report=False)
+            sweep.run(d, out, scheduler=cluster.scheduler_address, progress=False)
     assert not sweep.part_path(out, bad // cs).exists() and not (out / "samples.parquet").exists()
 
 

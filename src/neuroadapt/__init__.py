@@ -23,7 +23,7 @@ from .scenario import Scenario, preset, presets
 from .comparison import Comparison, compare
 from .simulate import BatchItem, Result, simulate, simulate_batch
 
-__version__ = "0.1.0"
+from ._version import __version__
 
 __all__ = [
     "BatchItem", "Comparison", "OneLinkMotor", "Result", "Scenario", "ScenarioError", "SimulationDiverged",

@@ -86,7 +86,7 @@ def remove_stale(folder: Path, name: str | None = None) -> list[Path]:
 
 def write_marker(folder: Path, command: str) -> None:
     """Write :data:`MARKER` into ``folder``: the command, the version and the time."""
-    from . import __version__
+    from ._version import __version__
 
     doc = {"written_by": "neuroadapt", "version": __version__, "command": command,
            "argv": [Path(sys.argv[0]).name, *sys.argv[1:]] if sys.argv and sys.argv[0] else [],

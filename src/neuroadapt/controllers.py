@@ -326,6 +326,11 @@ ControllerConfig = Annotated[
     Field(discriminator="kind"),
 ]
 
+#: Display names of controllers, used in legends and titles.
+LABELS = {"pid": "PID", "state_feedback": "State feedback", "adaptive": "Classical adaptive",
+          "composite": "Composite adaptive", "slnn": "Single-layer NN", "mlnn": "Multilayer NN",
+          "open_loop": "Open loop"}
+
 KINDS: dict[str, type[_Controller]] = {
     c.model_fields["kind"].default: c for c in (PID, StateFeedback, Adaptive, Composite, SLNN, MLNN, OpenLoop)
 }

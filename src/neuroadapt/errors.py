@@ -229,3 +229,7 @@ class SolverFailed(SimulationDiverged):
         self.state = state
         self.bound = float("nan")
         self.reason = reason
+
+
+class Disagreement(RuntimeError):
+    """Two implementations of one closed loop give different results (``neuroadapt bench``)."""

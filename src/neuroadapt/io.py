@@ -114,7 +114,7 @@ def write_timeseries(result: "Result", path: str | Path) -> Path:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from . import __version__
+    from ._version import __version__
 
     data, units = columns(result)
     fields = [pa.field(k, pa.float64(), nullable=False, metadata={b"unit": units[k].encode()}) for k in data]

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING, Mapping, Sequence
 
 import numpy as np
 
+from .controllers import LABELS  # display names belong to the laws (definitions)
+
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
@@ -24,10 +26,6 @@ if TYPE_CHECKING:  # pragma: no cover
 #: Samples per plotted line at most (longer series are decimated by a stride).
 MAX_POINTS = 2500
 
-#: Display names of controllers, used in legends and titles.
-LABELS = {"pid": "PID", "state_feedback": "State feedback", "adaptive": "Classical adaptive",
-          "composite": "Composite adaptive", "slnn": "Single-layer NN", "mlnn": "Multilayer NN",
-          "open_loop": "Open loop"}
 
 
 #: One colour per controller kind (Okabe & Ito's colour-blind-safe palette), the same in

@@ -1,11 +1,13 @@
 """The thesis study, reproduced: Table 4.1 (one link) and Table 5.1 (two links), the
-figures 3.1–5.7, verdicts on the thesis's claims, an HTML/Markdown report and a GIF.
+figures 3.1–5.7 and verdicts on the thesis's claims (the study: it computes; the folder with
+the figures, the HTML/Markdown report and the GIF is written by the face,
+:func:`neuroadapt._report.reproduce_thesis`).
 
 :func:`run_study` simulates every case, :func:`table_4_1`, :func:`table_5_1` and
-:func:`verdicts` turn the metrics into rows (plain dicts), and :func:`reproduce_thesis`
-writes everything into one folder.  The claims tested are the rankings and the ratios
-between controllers (docs/conventions.md §8.3); a ratio "reproduces" when ours is within a factor
-:data:`RATIO_FACTOR` of the thesis's, i.e.
+:func:`verdicts` turn the metrics into rows (plain dicts), and
+:func:`neuroadapt._report.reproduce_thesis` writes everything into one folder.  The claims
+tested are the rankings and the ratios between controllers (docs/conventions.md §8.3); a
+ratio "reproduces" when ours is within a factor :data:`RATIO_FACTOR` of the thesis's, i.e.
 
 .. math:: 1/F \\le \\frac{m_X / m_{\\mathrm{ref}}}{m^{\\mathrm{thesis}}_X / m^{\\mathrm{thesis}}_{\\mathrm{ref}}} \\le F .
 
@@ -16,7 +18,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,6 +26,7 @@ from typing import Callable
 import numpy as np
 
 from ._format import fmt, fmt_number
+from .controllers import LABELS
 from .scenario import Scenario, preset
 from .simulate import Result, simulate
 
@@ -62,8 +64,6 @@ class Case:
 
     @property
     def label(self) -> str:
-        from .plots import LABELS
-
         name = LABELS[self.controller]
         if self.variant:
             name += f" ({self.variant})"
@@ -95,7 +95,7 @@ VARIANT_SETS = {
 }
 ONE_LINK = ("1link-pid", "1link-state_feedback", "1link-adaptive", "1link-composite")
 
-#: How many times :func:`reproduce_thesis` calls its progress function (once per step,
+#: How many times :func:`neuroadapt._report.reproduce_thesis` calls its progress function (once per step,
 #: as the step starts): every simulation, five figure groups, the animation, the report.
 PROGRESS_STEPS = len(CASES) + 3 + len(VARIANT_SETS) + 2
 
@@ -269,8 +269,6 @@ def verdicts(study: Study) -> list[dict]:
     ``criterion``, ``reproduced`` (``yes`` / ``no``) and ``explanation`` (one sentence:
     what holds, what does not, and why where known).
     """
-    from .plots import LABELS
-
     out: list[dict] = []
 
     def add(cid, source, vset, claim, thesis, ours, ours_raw, factor, factor_is, criterion, ok, why):
@@ -583,132 +581,7 @@ def verdicts_markdown(ver: list[dict]) -> str:
     return "\n".join(md)
 
 
-def _figures(study: Study, figdir: Path, progress: ProgressFn | None) -> dict[str, str]:
-    """Draw and save every figure; returns file base name → caption."""
-    from . import plots
-
-    R = study.results
-    made: dict[str, str] = {}
-
-    def save(fig, name, caption):
-        plots.save_figure(fig, figdir / name)
-        made[name] = caption
-        fig.clear()
-
-    if progress:
-        progress("figures 3.1–3.2")
-    act = R["2link-mlnn-thesis"].scenario.actuator
-    dp, dm = R["2link-mlnn-thesis"].d_plus[:, 0], R["2link-mlnn-thesis"].d_minus[:, 0]
-    widths = ([float(dp.min()), float(dp.max())], [float(dm.max()), float(dm.min())])
-    save(plots.plot_deadzone(*widths), "fig_3_1_deadzone",
-         "Figure 3.1: input deadzone (3.1) at the smallest and largest widths of the profile.")
-    save(plots.plot_inverse_deadzone(act.inverse.dbar_plus, act.inverse.dbar_minus, *widths),
-         "fig_3_2_inverse_deadzone", "Figure 3.2: inverse deadzone (3.2) and the compensated chain.")
-    if progress:
-        progress("figures 4.1–4.3")
-    for num, key in (("4_1", "1link-pid"), ("4_2", "1link-state_feedback"), ("4_3", "1link-adaptive")):
-        title = f"Figure {num.replace('_', '.')}: {study.cases[key].label} tracking control of a single link"
-        save(plots.plot_tracking(R[key], title), f"fig_{num}_{key.split('-', 1)[1]}", title + ".")
-    one = {study.cases[k].label: R[k] for k in ONE_LINK}
-    figs = plots.plot_overlay(one)
-    save(figs["torque"], "one_link_torque", "One link: control torque norm of every controller.")
-    save(figs["error_norm_log"], "one_link_error_norm_log", "One link: |e| of every controller, log scale.")
-    for f in figs.values():
-        f.clear()
-    if progress:
-        progress("figures 5.2–5.5")
-    for num, key in (("5_2", "2link-pid"), ("5_3", "2link-adaptive"), ("5_4", "2link-slnn-thesis"),
-                     ("5_5", "2link-mlnn-thesis"), ("5_4", "2link-slnn-corrected"),
-                     ("5_5", "2link-mlnn-corrected")):
-        title = f"Figure {num.replace('_', '.')}: {study.cases[key].label} tracking control"
-        save(plots.plot_tracking(R[key], title), f"fig_{num}_{key.split('-', 1)[1].replace('-', '_')}", title + ".")
-    save(plots.plot_tracking(R["2link-composite"], "Composite adaptive tracking control (not in the thesis)"),
-         "extra_composite_tracking", "Composite adaptive controller (not in the thesis): tracking.")
-    for vset, keys in VARIANT_SETS.items():
-        if progress:
-            progress(f"figures 5.6–5.7, {vset} variants")
-        sub = {study.cases[k].label: R[k] for k in keys}
-        figs = plots.plot_overlay(sub)
-        tag = f"{vset} variants of SLNN/MLNN; composite is not in the thesis"
-        figs["error_norm"].axes[0].set_title(f"Figure 5.6: tracking error norm ‖e(t)‖, {vset} variants", fontsize=10)
-        figs["filtered_error_norm"].axes[0].set_title(
-            f"Figure 5.7: filtered tracking error norm ‖r(t)‖, {vset} variants", fontsize=10)
-        save(figs["error_norm"], f"fig_5_6_error_norm_{vset}", f"Figure 5.6: ‖e‖ of every controller ({tag}).")
-        save(figs["filtered_error_norm"], f"fig_5_7_filtered_error_norm_{vset}",
-             f"Figure 5.7: ‖r‖ of every controller ({tag}).")
-        save(figs["error_norm_log"], f"error_norm_log_{vset}", f"‖e‖ on a log scale ({tag}).")
-        save(figs["torque"], f"torque_{vset}", f"Control torque norm ‖τ‖ ({tag}).")
-        save(figs["estimation_error"], f"estimation_error_{vset}",
-             f"Estimation error ‖f̂ − f‖ of the estimating controllers ({tag}).")
-        save(figs["weight_norm"], f"weight_norm_{vset}", f"Parameter and weight norms ({tag}).")
-        for f in figs.values():
-            f.clear()
-    return made
-
-
-def reproduce_thesis(out: Path, progress: ProgressFn | None = None) -> dict:
-    """Run the whole study and write it into the folder ``out`` (which must exist).
-
-    Writes ``table_4_1.{csv,md}``, ``table_5_1.{csv,md}``, ``verdicts.{csv,md}``,
-    ``figures/*.{png,svg}``, ``mlnn_arm.gif``, ``scenarios/*.toml``, ``report.html``,
-    ``report.md`` and ``summary.json``.
-
-    Returns
-    -------
-    dict
-        The summary (verdict counts, run times) also written to ``summary.json``.
-    """
-    from . import _report
-    from .animation import animate_arm
-
-    out = Path(out)
-    t0 = time.perf_counter()
-    times: dict[str, float] = {}
-    study = run_study(progress)
-    times["simulations"] = time.perf_counter() - t0
-
-    scen = out / "scenarios"
-    scen.mkdir(parents=True, exist_ok=True)
-    for key, res in study.results.items():
-        res.scenario.to_toml(scen / f"{key}.toml")
-
-    t41 = table_4_1(study)
-    t51 = table_5_1(study, "thesis") + table_5_1(study, "corrected")
-    ver = verdicts(study)
-    write_csv(t41, out / "table_4_1.csv")
-    write_csv(t51, out / "table_5_1.csv")
-    write_csv(ver, out / "verdicts.csv")
-    (out / "table_4_1.md").write_text(table_4_1_markdown(t41))
-    (out / "table_5_1.md").write_text(table_5_1_markdown(t51))
-    (out / "verdicts.md").write_text(verdicts_markdown(ver))
-
-    t = time.perf_counter()
-    figures = _figures(study, out / "figures", progress)
-    times["figures"] = time.perf_counter() - t
-    if progress:
-        progress("animation")
-    t = time.perf_counter()
-    animate_arm(study.results["2link-mlnn-thesis"], out / "mlnn_arm.gif", *LINK_LENGTHS, frames=120,
-                title=f"MLNN (thesis variant), links drawn {LINK_LENGTHS[0]:g} m + {LINK_LENGTHS[1]:g} m")
-    times["animation"] = time.perf_counter() - t
-    if progress:
-        progress("report")
-    t = time.perf_counter()
-    summary = {
-        "verdicts": {vset: {"claims": sum(v["variant_set"] == vset for v in ver),
-                            "hold": sum(v["variant_set"] == vset and v["reproduced"] == "yes" for v in ver)}
-                     for vset in VARIANT_SETS},
-        "headlines": headlines(ver),
-        "run_wall_time_s": study.wall, "phase_time_s": times,
-    }
-    _report.write_reports(out, study, t41, t51, ver, figures, summary)
-    times["report"] = time.perf_counter() - t
-    times["total"] = time.perf_counter() - t0
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    return summary
-
-
 __all__ = ["CASES", "Case", "LINK_LENGTHS", "ONE_LINK_PATH", "PROGRESS_STEPS", "RATIO_FACTOR", "STRIDE", "Study",
            "THESIS_TABLE_4_1", "THESIS_TABLE_5_1", "VARIANT_SET_NAMES", "effective_gain", "fmt_number", "headlines",
-           "markdown_table", "reproduce_thesis", "run_study", "table_4_1", "table_5_1", "verdicts", "within_factor",
+           "markdown_table", "run_study", "table_4_1", "table_5_1", "verdicts", "within_factor",
            "write_csv"]

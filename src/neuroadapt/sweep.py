@@ -1,8 +1,9 @@
 """Monte Carlo robustness sweeps: many sampled scenarios × several controllers.
 
-``neuroadapt.sweep("deadzone.toml", out="sweep-deadzone")`` (:func:`sweep`, the module
-itself is callable) runs or resumes one and returns a :class:`SweepResult` (the samples
-and the summary as DataFrames); ``neuroadapt sweep FILE`` calls the same function.  It
+``neuroadapt.sweep("deadzone.toml", out="sweep-deadzone")`` (the module itself is callable:
+:func:`neuroadapt._api.sweep`) runs or resumes one (:func:`sweep`), writes its report
+(:func:`neuroadapt.sweep_report.write_outputs`) and returns a :class:`SweepResult` (the
+samples and the summary as DataFrames); ``neuroadapt sweep FILE`` calls the same function.  It
 needs the ``sweep`` extra: ``pip install "neuroadapt[sweep]"``.
 
 A sweep file (TOML) names a base scenario, the controllers to compare, the number of
@@ -64,7 +65,8 @@ from typing import Any, Callable, Iterator, Literal
 import numpy as np
 from pydantic import Field, TypeAdapter, ValidationError, field_validator, model_validator
 
-from . import __version__, _outdir, sampling
+from . import _outdir, sampling
+from ._version import __version__
 from ._base import BaseSpec
 from ._config import Config
 from ._kernels import _source_hash
@@ -590,8 +592,9 @@ def _progress(completed: int, enabled: bool):
 
 
 def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str | None = None,
-        workers: int | None = None, progress: bool = True, report: bool = True) -> Path:
-    """Run (or resume) a sweep into ``out`` and write its outputs.
+        workers: int | None = None, progress: bool = True,
+        report: Callable[[Plan, Any, Path], Any] | None = None) -> Path:
+    """Run (or resume) a sweep into ``out``: its chunks and ``samples.parquet``.
 
     Parameters
     ----------
@@ -609,8 +612,10 @@ def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str
         Local processes (no scheduler), or LocalCluster workers for ``"local"``.
     progress : bool
         Show a progress bar (samples done, rate, ETA) on stderr.
-    report : bool
-        Write summary, figures and the HTML report besides ``samples.parquet``.
+    report : callable, optional
+        The report writer, called as ``report(plan, samples, out)`` once ``samples.parquet``
+        is written: the faces pass :func:`neuroadapt.sweep_report.write_outputs` (summary,
+        figures and the HTML report); this study only computes.
     """
     if workers is not None and workers < 1:
         raise ScenarioError(f"--workers {workers}: must be >= 1")
@@ -643,10 +648,8 @@ def run(d: SweepDef, out: str | Path, folder: Path | None = None, scheduler: str
                 drain(_submit(client, payload, todo, p.digest), todo, done)
     df = assemble_table(p, out)
     write_table(df, out / SAMPLES)
-    if report:
-        from .sweep_report import write_outputs
-
-        write_outputs(p, df, out)
+    if report is not None:
+        report(p, df, out)
     return out
 
 
@@ -709,7 +712,7 @@ class SweepResult:
     ----------
     out : Path
         The sweep folder (``samples.parquet``, ``sweep.json``, ``parts/`` and, with
-        ``report``, ``summary.csv``, ``report.html``, ``figures/``).
+        a ``report`` writer, ``summary.csv``, ``report.html``, ``figures/``).
     plan : Plan
         The resolved sweep (base scenario per controller label, effort scales).
     samples : pandas.DataFrame
@@ -723,23 +726,24 @@ class SweepResult:
     @property
     def summary(self):
         """Per controller × metric: n, divergence rate, mean, std, median, 5 / 95 % quantiles,
-        worst (:func:`neuroadapt.sweep_report.summary`)."""
-        from .sweep_report import summary
+        worst (:func:`neuroadapt.sweep_stats.summary`)."""
+        from .sweep_stats import summary
 
         return summary(self.samples, self.plan.labels)
 
     @property
     def degradation(self) -> list[dict]:
         """Where each controller's median ISE first exceeds 2 × its nominal value along each
-        swept field (:func:`neuroadapt.sweep_report.degradation`)."""
-        from .sweep_report import degradation
+        swept field (:func:`neuroadapt.sweep_stats.degradation`)."""
+        from .sweep_stats import degradation
 
         return degradation(self.plan, self.samples)
 
 
 def sweep(source: str | Path | dict | SweepDef, out: str | Path | None = None, scheduler: str | None = None,
-          workers: int | None = None, progress: bool = False, report: bool = True) -> SweepResult:
-    """Run (or resume) a Monte Carlo sweep; ``neuroadapt sweep FILE`` calls this.
+          workers: int | None = None, progress: bool = False,
+          report: Callable[[Plan, Any, Path], Any] | None = None) -> SweepResult:
+    """Run (or resume) a Monte Carlo sweep (the study: it computes; :func:`neuroadapt._api.sweep` adds the report).
 
     Parameters
     ----------
@@ -780,6 +784,17 @@ def sweep(source: str | Path | dict | SweepDef, out: str | Path | None = None, s
     return SweepResult(out, load_plan(out), pd.read_parquet(out / SAMPLES))
 
 
+def _call(*args, **kwargs):
+    """``neuroadapt.sweep(...)``: the public API function, which writes the report too.
+
+    It is a face (:func:`neuroadapt._api.sweep`); this module is a study and imports no face,
+    so calling the module is the one documented delegate upwards (checked by ``tests/test_layers.py``).
+    """
+    from . import _api
+
+    return _api.sweep(*args, **kwargs)
+
+
 from ._extras import callable_module  # noqa: E402  (the module itself is neuroadapt.sweep(...))
 
-callable_module(__name__, sweep)
+callable_module(__name__, _call)

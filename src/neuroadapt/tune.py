@@ -1,7 +1,8 @@
 """Automatic gain tuning with Optuna: the objective, constraints and a resumable study.
 
-``neuroadapt.tune("pid-1link.toml", out="tune-pid")`` (:func:`tune`, the module itself is
-callable) runs or continues a study and writes its report, returning a :class:`TuneResult`;
+``neuroadapt.tune("pid-1link.toml", out="tune-pid")`` (the module itself is callable:
+:func:`neuroadapt._api.tune`) runs or continues a study (:func:`tune`) and writes its report
+(:func:`neuroadapt.tune_report.write_report`), returning a :class:`TuneResult`;
 ``neuroadapt tune FILE`` calls the same function.  It needs the ``tune`` extra:
 ``pip install "neuroadapt[tune]"``.  The tune file (its format:
 :mod:`neuroadapt.tune_spec`) is loaded with :func:`load`.
@@ -594,28 +595,25 @@ class TuneResult:
         """One row per trial (number, state, value, gains, failure reason) as a DataFrame."""
         import pandas as pd
 
-        from .tune_report import trial_rows
-
         return pd.DataFrame(trial_rows(self.study))
 
 
-def _write_report(t: Tuning, study, out: Path) -> dict:
-    """Write :data:`OUTPUTS` into a temporary folder inside ``out``, then move each into
-    ``out`` (a failed report leaves the earlier files as they were)."""
-    from . import _outdir, tune_report
-
-    with _outdir.scratch(out, "report") as tmp:  # .report.tmp-PID-…, stale ones removed first
-        summ = tune_report.write(t, study, tmp)
-        for name in OUTPUTS:
-            if (tmp / name).exists():
-                os.replace(tmp / name, out / name)
-            elif (out / name).exists():  # e.g. an importance figure from an earlier run
-                (out / name).unlink()
-    return summ
+def trial_rows(study) -> list[dict]:
+    """One dict per trial: number, state, value, feasible, worker, failure reason and the gains tried."""
+    out = []
+    for tr in study.get_trials(deepcopy=False):
+        row = {"number": tr.number, "state": tr.state.name, "value": tr.value,
+               "feasible": all(v <= 0 for v in tr.constraints.values()) if tr.state.name == "COMPLETE" else "",
+               "worker": tr.user_attrs.get("worker", ""),
+               "reason": tr.user_attrs.get(FAILURE) or tr.user_attrs.get("interrupted", "")}
+        row.update({f"param {k}": v for k, v in tr.params.items()})
+        out.append(row)
+    return out
 
 
 def tune(source: str | Path | dict | Tuning, out: str | Path | None = None, trials: int | None = None,
-         storage: str | None = None, study: str | None = None, report: bool = True,
+         storage: str | None = None, study: str | None = None,
+         report: Callable[[Tuning, Any, Path], dict] | None = None,
          on_trial: Callable[[Any, Any], None] | None = None) -> TuneResult:
     """Tune controller gains from a tune file; ``neuroadapt tune FILE`` calls this.
 
@@ -634,8 +632,11 @@ def tune(source: str | Path | dict | Tuning, out: str | Path | None = None, tria
         ``postgres`` extra).
     study : str, optional
         Study name (default: the file's ``study.name``, else its stem).
-    report : bool
-        Write ``best.toml``, ``trials.csv``, the figures and ``report.md`` / ``.html``.
+    report : callable, optional
+        The report writer, called as ``report(tuning, study, out)`` once the study is done
+        and returning the summary: the faces pass :func:`neuroadapt.tune_report.write_report`
+        (``best.toml``, ``trials.csv``, the figures and ``report.md`` / ``.html``); this
+        study only computes.  ``neuroadapt.tune(...)`` writes the report by default.
     on_trial : callable, optional
         Called as ``on_trial(study, trial)`` after each trial (progress display).
 
@@ -678,7 +679,7 @@ def tune(source: str | Path | dict | Tuning, out: str | Path | None = None, tria
     summ = None
     if report:
         _outdir.create(out_dir, "tune")
-        summ = _write_report(t, st, out_dir)
+        summ = report(t, st, out_dir)
     return TuneResult(t, st, out_dir, summ)
 
 
@@ -687,6 +688,17 @@ def _is_tune_dir(folder: Path) -> bool:
     return any((folder / name).is_file() for name in ("study.db", "summary.json", "best.toml"))
 
 
+def _call(*args, **kwargs):
+    """``neuroadapt.tune(...)``: the public API function, which writes the report too.
+
+    It is a face (:func:`neuroadapt._api.tune`); this module is a study and imports no face,
+    so calling the module is the one documented delegate upwards (checked by ``tests/test_layers.py``).
+    """
+    from . import _api
+
+    return _api.tune(*args, **kwargs)
+
+
 from ._extras import callable_module  # noqa: E402  (the module itself is neuroadapt.tune(...))
 
-callable_module(__name__, tune)
+callable_module(__name__, _call)

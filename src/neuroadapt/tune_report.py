@@ -12,10 +12,12 @@ import csv
 import html
 import json
 import math
+import os
 import warnings
 from pathlib import Path
 from typing import Any
 
+from . import _outdir
 from . import tune as _t
 from .plots import png_metadata
 
@@ -74,18 +76,6 @@ def before_after_rows(before: dict, after: dict) -> list[list[str]]:
             fb = f"{_fmt(b['mean'])} ± {_fmt(b['std'])} (q90 {_fmt(b['q90'])})" if b else "—"
             rows.append([label, _metric(k), fa, fb, ratio(a["mean"] if a else None, b["mean"] if b else None)])
     return rows
-
-
-def trial_rows(study) -> list[dict]:
-    out = []
-    for tr in study.get_trials(deepcopy=False):
-        row = {"number": tr.number, "state": tr.state.name, "value": tr.value,
-               "feasible": all(v <= 0 for v in tr.constraints.values()) if tr.state.name == "COMPLETE" else "",
-               "worker": tr.user_attrs.get("worker", ""),
-               "reason": tr.user_attrs.get(_t.FAILURE) or tr.user_attrs.get("interrupted", "")}
-        row.update({f"param {k}": v for k, v in tr.params.items()})
-        out.append(row)
-    return out
 
 
 def history_figure(study, before_value: float, path: Path, before_label: str = "starting gains",
@@ -195,7 +185,7 @@ def write(t: "_t.Tuning", study, out: Path) -> dict:
     states = {s.name: 0 for s in optuna.trial.TrialState}
     for tr in study.get_trials(deepcopy=False):
         states[tr.state.name] += 1
-    trials = trial_rows(study)
+    trials = _t.trial_rows(study)
     keys = list(dict.fromkeys(k for r in trials for k in r))
     with open(out / "trials.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
@@ -273,3 +263,16 @@ img{{max-width:100%}}</style></head><body>
 """
     (out / "report.html").write_text(page)
     return summary
+
+
+def write_report(t: "_t.Tuning", study, out: Path) -> dict:
+    """Write :data:`neuroadapt.tune.OUTPUTS` into a temporary folder inside ``out``, then move each into
+    ``out`` (a failed report leaves the earlier files as they were)."""
+    with _outdir.scratch(out, "report") as tmp:  # .report.tmp-PID-…, stale ones removed first
+        summ = write(t, study, tmp)
+        for name in _t.OUTPUTS:
+            if (tmp / name).exists():
+                os.replace(tmp / name, out / name)
+            elif (out / name).exists():  # e.g. an importance figure from an earlier run
+                (out / name).unlink()
+    return summ

@@ -226,7 +226,7 @@ def run_chain_bench(short: bool = False, reps: int = 5, log=None) -> dict:
         mj[label] = {"steps_per_s_cpu": nstep / c, "steps_per_s_wall": nstep / w, "final": final}
     diff = float(np.max(np.abs(mj["rk4"]["final"] - ours)) / np.max(np.abs(ours)))
     if not diff < 1e-8:
-        from .core import Disagreement
+        from ..errors import Disagreement
 
         raise Disagreement(f"open-loop RK4: neuroadapt and MuJoCo RK4 end {diff:.2e} apart (relative)")
     res["open_loop"] = {

@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+from ..errors import Disagreement
 from . import baselines as _b
 
 #: Bench cases: name → (controller kind, variant).
@@ -38,10 +39,6 @@ FULL = {"horizon": 10.0, "py_steps": 2000, "reps": 5, "batch": 256, "batch_horiz
         "batch_reps": 3, "spectral_horizon": 2.0}
 SHORT = {"horizon": 0.05, "py_steps": 100, "reps": 5, "batch": 16, "batch_horizon": 0.02,
          "batch_reps": 1, "spectral_horizon": 0.05}
-
-
-class Disagreement(RuntimeError):
-    """Two implementations of one closed loop give different ISE or ITAE."""
 
 
 def flops_per_step(case: str) -> dict[str, int]:

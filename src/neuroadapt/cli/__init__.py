@@ -27,7 +27,7 @@ for _name in _MODULES:
 
 def _version(value: bool) -> None:
     if value:
-        from .. import __version__
+        from .._version import __version__
 
         typer.echo(f"neuroadapt {__version__}")
         raise typer.Exit()

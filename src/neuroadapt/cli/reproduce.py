@@ -23,7 +23,8 @@ def thesis(out: Annotated[Path, typer.Option(
     report.html / report.md and an animation of the arm under the MLNN."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from ..reproduce import PROGRESS_STEPS, reproduce_thesis
+    from .._report import reproduce_thesis
+    from ..reproduce import PROGRESS_STEPS
 
     start = time.perf_counter()
     with handle_errors(), output_dir(out, "reproduce thesis", force) as tmp:

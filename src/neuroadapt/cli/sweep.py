@@ -42,10 +42,10 @@ def run(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP.toml", help="T
                  "LocalCluster size for --scheduler local; ignored with tcp://.")] = None,
         progress: Annotated[bool, typer.Option(help="Progress bar on stderr.")] = True) -> None:
     """Run a sweep, or resume it in the same --out folder (finished chunks are kept)."""
-    from .. import sweep as sw
+    from .. import _api
 
     with handle_errors():
-        res = sw.sweep(sweep_file, out, scheduler=scheduler, workers=workers, progress=progress)
+        res = _api.sweep(sweep_file, out, scheduler=scheduler, workers=workers, progress=progress)
         d, out, summ = res.plan.definition, res.out, res.summary
     from rich.table import Table
 

@@ -39,6 +39,7 @@ def tune(
     """Tune controller gains with Optuna (CMA-ES or TPE) against a nominal or robust objective."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    from .. import _api
     from .. import tune as _t
 
     with handle_errors():
@@ -59,7 +60,7 @@ def tune(
                     best = "no feasible trial yet"
                 progress.update(task, completed=min(target, _t.n_counted(st)), best=best)
 
-            res = _t.tune(t, out if out is not None else Path(f"tune-{tune_file.stem}"), trials, storage, study,
+            res = _api.tune(t, out if out is not None else Path(f"tune-{tune_file.stem}"), trials, storage, study,
                           report=report, on_trial=on_trial)
             progress.update(task, completed=min(target, _t.n_counted(res.study)))
         if res.report is not None:
