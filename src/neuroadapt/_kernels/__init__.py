@@ -21,6 +21,12 @@ functions it calls.  To make a change anywhere in this package invalidate every
 cached kernel, the cache lives in a folder named after a hash of all kernel sources
 and of the numba version; this module sets it before any kernel is decorated, and creates
 it private (mode 0700, see :func:`_private_cache` and docs/security.md).
+
+This package is the compiled core below every layer (definitions, simulation, studies,
+faces): it imports nothing of neuroadapt outside itself, and it stays at
+``neuroadapt/_kernels/`` when the rest moves into layer folders — numba keys its on-disk
+cache on these files' paths, and the cache folder on a hash of their text, so moving (or
+editing) them means a cold recompile of every kernel.
 """
 
 from __future__ import annotations
