@@ -9,7 +9,7 @@ delegates of :data:`DELEGATES`) has no cycle.  Each import is a test case, named
 
 The layers, lowest first:
 
-0. foundations: errors, configuration, extras, version, number formatting, and the compiled
+0. foundations: errors, configuration, extras, version, number formatting, bounded file reading, and the compiled
    kernels (below every layer);
 1. definitions: plant models, actuators, sensors, references, control laws;
 2. simulation: the scenario, the closed loop, its results and their files, metrics;
@@ -37,15 +37,16 @@ NAMES = ("foundations", "definitions", "simulation", "studies", "faces")
 LAYERS: dict[str, int] = {
     "neuroadapt": FACES, "neuroadapt.__main__": FACES,
     "neuroadapt.errors": FOUNDATIONS, "neuroadapt._config": FOUNDATIONS, "neuroadapt._extras": FOUNDATIONS,
-    "neuroadapt._version": FOUNDATIONS, "neuroadapt._format": FOUNDATIONS, "neuroadapt._kernels": FOUNDATIONS,
+    "neuroadapt._version": FOUNDATIONS, "neuroadapt._format": FOUNDATIONS, "neuroadapt._files": FOUNDATIONS,
+    "neuroadapt._kernels": FOUNDATIONS,
     "neuroadapt.models": DEFINITIONS, "neuroadapt.actuators": DEFINITIONS, "neuroadapt.sensors": DEFINITIONS,
     "neuroadapt.references": DEFINITIONS, "neuroadapt.controllers": DEFINITIONS, "neuroadapt.laws": DEFINITIONS,
     "neuroadapt.scenario": SIMULATION, "neuroadapt.simulate": SIMULATION, "neuroadapt.io": SIMULATION,
-    "neuroadapt.metrics": SIMULATION,
+    "neuroadapt.metrics": SIMULATION, "neuroadapt.python_loop": SIMULATION,
     "neuroadapt.comparison": STUDIES, "neuroadapt.effort": STUDIES, "neuroadapt.sampling": STUDIES,
     "neuroadapt._base": STUDIES, "neuroadapt.reproduce": STUDIES, "neuroadapt.sweep": STUDIES,
     "neuroadapt.sweep_stats": STUDIES, "neuroadapt.tune": STUDIES, "neuroadapt.tune_spec": STUDIES,
-    "neuroadapt.bench": STUDIES, "neuroadapt._outdir": STUDIES,
+    "neuroadapt.bench": STUDIES, "neuroadapt._outdir": STUDIES, "neuroadapt.warmup": STUDIES,
     "neuroadapt.plots": FACES, "neuroadapt.animation": FACES, "neuroadapt._report": FACES,
     "neuroadapt.sweep_report": FACES, "neuroadapt.tune_report": FACES, "neuroadapt.cli": FACES,
     "neuroadapt.docs_gen": FACES, "neuroadapt._api": FACES,
