@@ -49,6 +49,8 @@ def __getattr__(name: str):
     # one-link gains of the thesis's chapter 4), read from the registry when asked for
     if name == "PLANTS":
         return {k: c.plants for k, c in _LAWS.items()}
+    if name == "LABELS":  # kind → display name in legends and titles
+        return {k: c.label for k, c in _LAWS.items()}
     if name == "ONE_LINK_DEFAULTS":
         return {k: c.one_link_defaults for k, c in _LAWS.items() if c.one_link_defaults}
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -29,6 +29,12 @@ Each real compilation (a cache miss) of one of the package's functions raises nu
 ``numba:compile`` event; at the first one in a process, one INFO message goes to the
 ``neuroadapt`` logger (:data:`COMPILING`): the command line shows it on stderr, a library
 user who has not configured logging sees nothing.  A warm cache raises no event.
+
+This package is the compiled core below every layer (definitions, simulation, studies,
+faces): it imports nothing of neuroadapt outside itself, and it stays at
+``neuroadapt/_kernels/`` when the rest moves into layer folders — numba keys its on-disk
+cache on these files' paths, and the cache folder on a hash of their text, so moving (or
+editing) them means a cold recompile of every kernel.
 """
 
 from __future__ import annotations
