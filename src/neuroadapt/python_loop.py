@@ -57,13 +57,12 @@ def _short(x) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def run(s, a):
+def run(s, a, diverged, saturates: bool):
     """Simulate scenario ``s`` (assembled as ``a``, ``a.call`` its :class:`Call`) with the
     RK4 of :func:`neuroadapt.simulate.simulate`; returns (t, rec_x, rec_aux, metrics) as
-    its compiled path does.  Raises SimulationDiverged, or UserCodeError for the user's
-    exception or bad return."""
-    from .simulate import _diverged, saturation_limit
-
+    its compiled path does.  ``diverged(a, t, x, bound)`` builds the SimulationDiverged it
+    raises; ``saturates``: the actuator chain has a saturation limit (for the metrics).
+    Raises UserCodeError for the user's exception or bad return."""
     call: Call = a.call
     sim = s.simulation
     N, dt, stride, bound = sim.n_steps, sim.dt, sim.stride, sim.divergence_bound
@@ -105,6 +104,6 @@ def run(s, a):
         status, k = _l.steps(k, min(k + m - 1, N), a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, dt, N, stride,
                              bound, rec_x, rec_aux, acc, sp, hs, xb, kb, sigs, u_prev, work, warm, pws)
         if status != _l.OK:
-            raise _diverged(a, min(k, N) * dt, xb[:nx].copy(), bound)
+            raise diverged(a, min(k, N) * dt, xb[:nx].copy(), bound)
     t_rec = np.arange(n_rec) * (dt * stride)
-    return t_rec, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, False, saturation_limit(s) is not None)
+    return t_rec, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, False, saturates)

@@ -227,7 +227,7 @@ def _rk4(s: Scenario, a: Assembled):
     if a.call is not None:  # a law written in Python: its own sample loop around the compiled steps
         from . import python_loop
 
-        return python_loop.run(s, a)
+        return python_loop.run(s, a, _diverged, saturation_limit(s) is not None)
     sim = s.simulation
     N = sim.n_steps
     n_rec = N // sim.stride + 1

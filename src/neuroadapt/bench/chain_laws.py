@@ -315,13 +315,13 @@ def run_law_bench(short: bool = False, reps: int = 5, laws: tuple[str, ...] | No
 
     Raises
     ------
-    neuroadapt.bench.core.Disagreement
+    neuroadapt.errors.Disagreement
         If a baseline's run disagrees with neuroadapt's (final state of the Python RK4,
         ISE of MuJoCo) beyond its tolerance; no time is reported then.
     """
     from .. import models as nm
     from ..simulate import simulate
-    from .core import Disagreement
+    from ..errors import Disagreement
 
     log = log or (lambda msg: None)
     cfg = SHORT if short else FULL

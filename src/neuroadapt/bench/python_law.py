@@ -53,12 +53,13 @@ def _pid(s):
 
 def measure(reps: int = 5, horizon: float = 2.0) -> list[dict]:
     """One row per (preset, period): calls, median wall times [s] and µs per call."""
-    import neuroadapt as na
+    from ..scenario import preset
+    from ..simulate import simulate
 
     rows = []
     for name, extra in CASES.items():
         for period in PERIODS:
-            s = na.preset(name, **extra, overrides={"simulation.horizon": horizon, "controller.period": period})
+            s = preset(name, **extra, overrides={"simulation.horizon": horizon, "controller.period": period})
             py = {"python-zero": _zero(s.plant.n), "python-pid": _pid(s)}
             runs = {"compiled": s}
             runs.update({k: s.with_overrides({"controller.kind": "python", "controller.callable": f,
@@ -68,7 +69,7 @@ def measure(reps: int = 5, horizon: float = 2.0) -> list[dict]:
             for rep in range(reps + 1):
                 for k, sc in runs.items():
                     t0 = time.process_time()
-                    res = na.simulate(sc)
+                    res = simulate(sc)
                     if rep:  # the first round warms up (loads the kernels)
                         cpu[k].append(time.process_time() - t0)
                         wall[k].append(res.info["wall_time_s"])

@@ -481,9 +481,9 @@ def figure(res: dict):
     at the cap."""
     from matplotlib.figure import Figure
 
-    from ..plots import COLOURS
+    from ..controllers import KINDS
 
-    palette = list(COLOURS.values())
+    palette = [law.colour for law in KINDS.values()]  # the report palette: the laws' own colours
     impls = list(dict.fromkeys(i for c in res["cases"].values() for i in c["impls"]))
     colour = {impl: palette[k % len(palette)] for k, impl in enumerate(impls)}
     marker = {impl: "osD^v<>ph*"[k % 10] for k, impl in enumerate(impls)}
