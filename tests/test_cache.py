@@ -124,7 +124,8 @@ def test_kernel_source_change_invalidates_cache(tmp_path):
     assert other["q"] == warm["q"]
 
     # a change of behaviour is picked up, never served stale
-    _replace(kernels / "references.py", "    return p, v, a\n", "    return p + 0.01, v, a\n")
+    _replace(kernels / "references.py", "        a -= amp * w * w * s\n    return p, v, a\n",
+             "        a -= amp * w * w * s\n    return p + 0.01, v, a\n")  # the sums of sines' joint()
     changed = _run(SMALL, env)
     assert changed["misses"] >= 1 and changed["hits"] == 0
     assert changed["q"] == [q + 0.01 for q in warm["q"]]

@@ -171,10 +171,16 @@ def test_networks_stay_bounded_over_10s(kind, variant, dt):
 
 def test_every_kind_is_listed_and_reachable():
     names = {c["name"] for c in na.controllers.available()}
-    assert names == {"pid", "state_feedback", "adaptive", "composite", "slnn", "mlnn", "open_loop"}
+    assert names == {"pid", "state_feedback", "adaptive", "composite", "slnn", "mlnn", "open_loop",
+                     "computed_torque", "pd_gravity", "python"}
+    preset_of = {"two_link": "thesis-2link", "one_link": "thesis-1link", "chain": "panda-track"}
     for c in na.controllers.available():
         assert c["description"] and c["equation"] and "alpha" in c["fields"]
         for plant in c["plants"]:
-            name = "thesis-2link" if plant == "two_link" else "thesis-1link"
-            s = na.preset(name, controller=c["name"], overrides={"simulation.horizon": 0.01})
-            assert na.simulate(s).t.size == 101
+            over = {"simulation.horizon": 0.01}
+            if c["name"] == "python":  # the user's law: a callable and its period (a zero torque here)
+                n = na.preset(preset_of[plant]).plant.n
+                over |= {"controller.callable": lambda t, q, qd, q_d, qd_d, qdd_d, state: [0.0] * n,
+                         "controller.period": 1e-3}
+            s = na.preset(preset_of[plant], controller=c["name"], overrides=over)
+            assert na.simulate(s).t.size == 101, (c["name"], plant)

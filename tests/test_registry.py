@@ -193,7 +193,7 @@ def test_compare_and_its_report(p_on_r, tmp_path):
     assert cmp.metrics.loc["p_on_r", "ise"] == na.simulate(s).metrics["ise"]
     from neuroadapt import plots
 
-    assert plots.style("p_on_r")["color"] == "#999933" and plots.COLOURS["p_on_r"] == "#999933"
+    assert plots.style("p_on_r")["color"] == "#44aa99" and plots.COLOURS["p_on_r"] == "#44aa99"
     assert plots.label(cmp.results["p_on_r"]) == "P on r"
     # the command line's report: tables, figures and the unequal-gains note read the registry
     out = tmp_path / "cmp"

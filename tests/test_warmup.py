@@ -96,7 +96,7 @@ def test_warmup_covers_the_shipped_scenarios():
     for name in PRESETS:
         kind = preset(name).plant.kind
         for law, plants in PLANTS.items():
-            if kind in plants and law not in ("slnn", "mlnn"):
+            if kind in plants and law not in ("slnn", "mlnn", "python"):  # python: no compiled kernel
                 try:
                     s = preset(name, controller=law)
                 except (ScenarioError, ValueError):  # the law does not validate on this preset

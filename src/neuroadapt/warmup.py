@@ -31,8 +31,10 @@ def jobs() -> list[tuple[str, Callable[[], object]]]:
 
     out: list[tuple[str, Callable[[], object]]] = []
     for name in PRESETS:
-        for kind in KINDS:
-            for variant in (("thesis", "corrected") if kind in ("slnn", "mlnn") else (None,)):
+        for kind, law in KINDS.items():
+            if law.kernel.CODE < 0:  # no compiled kernel of its own (the python law): nothing to warm
+                continue
+            for variant in (law.variants or (None,)):
                 try:
                     s = short(preset(name, controller=kind, variant=variant))
                 except (ScenarioError, ValueError):  # a law this plant does not take

@@ -46,10 +46,11 @@ def main() -> None:
     with exit code 1 (``NEUROADAPT_DEBUG=1`` shows the traceback instead)."""
     import logging
 
-    from ..laws.python import set_code_allowed
+    from ..laws.python import code_allowed, set_code_allowed
     from ._common import terminate_as_exit
 
     terminate_as_exit()
+    allowed = code_allowed()
     set_code_allowed(False)  # no code a scenario names is run unless a command gets --allow-code
     log = logging.getLogger("neuroadapt")  # the kernels' one-line "compiling once" notice
     if not log.handlers:
@@ -69,3 +70,5 @@ def main() -> None:
                           "neuroadapt: please report the command; NEUROADAPT_DEBUG=1 shows the traceback)",
                           highlight=False, soft_wrap=True)
         sys.exit(1)
+    finally:
+        set_code_allowed(allowed)  # main() called in a process that goes on (tests, embedding)
