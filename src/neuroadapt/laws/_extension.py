@@ -41,9 +41,10 @@ from pathlib import Path
 
 from .._kernels import controllers, loop, sampled
 from .._kernels.signals import E, E_DOT, R
+from ._law import FIRST_EXTENSION_CODE
 
 #: The first code of an extension law; the codes below are the shipped laws'.
-FIRST = 100
+FIRST = FIRST_EXTENSION_CODE
 
 _KERNEL_DIR = Path(loop.__file__).resolve().parent
 _PACKAGE = loop.__name__.rpartition(".")[0]  # neuroadapt._kernels

@@ -25,6 +25,8 @@ from .._kernels import layout
 Leakage = Literal["none", "sigma", "sigma_e"]
 Variant = Literal["thesis", "corrected"]
 PosFloat = Annotated[float, Field(gt=0)]
+#: Kernel codes from here on are extension laws' (the shipped dispatch has those below).
+FIRST_EXTENSION_CODE = 100
 NonNegFloat = Annotated[float, Field(ge=0)]
 
 

@@ -3,13 +3,9 @@
 from __future__ import annotations
 
 from ..errors import ScenarioError, did_you_mean
-from ._law import Law
+from ._law import FIRST_EXTENSION_CODE, Law
 
 _LAWS: dict[str, type[Law]] = {}
-#: Kernel codes from here on are extension laws' (the shipped dispatch has those below).
-FIRST_EXTENSION_CODE = 100
-
-
 def _is_extension(cls: type[Law]) -> bool:
     return cls.kernel.CODE >= FIRST_EXTENSION_CODE
 
