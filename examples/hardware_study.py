@@ -34,8 +34,8 @@ import numpy as np
 
 import neuroadapt as na
 from neuroadapt.errors import SimulationDiverged
-from neuroadapt.plots import style
-from neuroadapt.reproduce import fmt_number
+from neuroadapt.faces.plots import style
+from neuroadapt.studies.reproduce import fmt_number
 
 CONTROLLERS = [("pid", None, "PID"), ("adaptive", None, "Adaptive"), ("slnn", "thesis", "SLNN"),
                ("mlnn", "thesis", "MLNN")]
@@ -142,7 +142,7 @@ def torque_figure(results, path: Path, cond: str = "all", horizon: float = 2.0) 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from neuroadapt.plots import png_metadata
+    from neuroadapt.faces.plots import png_metadata
 
     u_max = SATURATION["actuator.saturation.u_max"]
     fig, axes = plt.subplots(len(CONTROLLERS), 1, figsize=(8, 1.9 * len(CONTROLLERS)), sharex=True)

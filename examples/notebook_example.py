@@ -13,12 +13,12 @@ returned by ``res.plot()`` displays itself.
    unit of each column in ``df.attrs["units"]``.
 3. ``Result.plot()``: the standard figure set of a run (tracking, e and ‖e‖, r and ‖r‖,
    τ / u / τ_in, deadzone widths, f̂ against f, weight norms) on one matplotlib figure.
-4. ``neuroadapt.plots.plot_overlay``: several runs on common axes (‖e‖, ‖r‖, ‖τ‖, …).
+4. ``neuroadapt.faces.plots.plot_overlay``: several runs on common axes (‖e‖, ‖r‖, ‖τ‖, …).
 """
 
 # %%
 import neuroadapt as na
-from neuroadapt import plots
+from neuroadapt.faces import plots
 
 over = {"simulation.stride": 10}
 mlnn = na.simulate(na.preset("thesis-2link", controller="mlnn", variant="thesis", overrides=over))

@@ -13,7 +13,7 @@ def reproduction_dir(tmp_path_factory):
     (test_reproduce.py, test_report_browser.py)."""
     from typer.testing import CliRunner
 
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
 
     target = tmp_path_factory.mktemp("repro") / "reproduction"
     result = CliRunner().invoke(app, ["reproduce", "thesis", "--out", str(target)])

@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neuroadapt import actuators as A
+from neuroadapt.definitions import actuators as A
 from neuroadapt._kernels import actuators as K
 from neuroadapt.errors import ScenarioError
-from neuroadapt.scenario import Actuator, preset
+from neuroadapt.simulation.scenario.sections import Actuator
+from neuroadapt.simulation.scenario.presets import preset
 
 DT = 1e-3
 
@@ -201,7 +202,7 @@ def test_bad_chain_is_a_clear_error(overrides, field):
 
 
 def test_chain_reachable_from_set_and_toml(tmp_path):
-    from neuroadapt.cli._common import load_scenario
+    from neuroadapt.faces.cli._common import load_scenario
 
     s = load_scenario("thesis-2link", ['actuator.chain=["saturation", "backlash"]', "actuator.saturation.u_max=[15.0, 10.0]",
                                       "actuator.backlash.width=0.02"])

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import neuroadapt as na
-from neuroadapt.actuators import deadzone, inverse_deadzone, widths
+from neuroadapt.definitions.actuators import deadzone, inverse_deadzone, widths
 from neuroadapt._kernels import actuators as kact
 
 

@@ -13,8 +13,8 @@ import pytest
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt.cli import app
-from neuroadapt.metrics import UNITS
+from neuroadapt.faces.cli import app
+from neuroadapt.simulation.metrics import UNITS
 
 SHORT = {"simulation.horizon": 0.2, "simulation.dt": 1e-3}
 

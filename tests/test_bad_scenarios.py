@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from neuroadapt.cli import app
+from neuroadapt.faces.cli import app
 from neuroadapt.errors import ScenarioError
-from neuroadapt.scenario import Scenario
+from neuroadapt.simulation.scenario.schema import Scenario
 
 CORPUS = Path(__file__).parent / "bad_scenarios"
 FILES = sorted(CORPUS.glob("*.toml"))

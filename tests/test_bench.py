@@ -1,7 +1,7 @@
 """The bench: its hand-written baselines are the same closed loops, and it refuses to time
 implementations that disagree.
 
-The baselines (:mod:`neuroadapt.bench.baselines`) are independent numpy transcriptions
+The baselines (:mod:`neuroadapt.studies.bench.baselines`) are independent numpy transcriptions
 of the thesis blocks; at random states and times their right-hand sides must equal
 the compiled kernel's to rounding — a cross-check of the kernels as much as of the bench.
 """
@@ -14,9 +14,9 @@ from typer.testing import CliRunner
 
 import neuroadapt as na
 from neuroadapt._kernels import loop as _l
-from neuroadapt.bench import baselines, core
-from neuroadapt.cli import app
-from neuroadapt.simulate import assemble
+from neuroadapt.studies.bench import baselines, core
+from neuroadapt.faces.cli import app
+from neuroadapt.simulation.simulate import assemble
 
 
 def _kernel_rhs(a, t, x):

@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import neuroadapt.models as nm
-from neuroadapt import controllers as ctl
-from neuroadapt.bench import chain_laws as cl
+import neuroadapt.definitions.models as nm
+from neuroadapt.definitions import controllers as ctl
+from neuroadapt.studies.bench import chain_laws as cl
 
 pin = pytest.importorskip("pinocchio")
 mujoco = pytest.importorskip("mujoco")
@@ -60,9 +60,9 @@ def test_baseline_inverse_dynamics_and_accelerations(panda, rng):
 
 def test_mlnn_baseline_is_the_thesis_block_for_two_joints(rng):
     """The n-joint numpy MLNN (corrected) at n = 2 is the two-link transcription of block A.8
-    (neuroadapt.bench.baselines, written independently for the thesis bench)."""
-    from neuroadapt.bench import baselines
-    from neuroadapt.scenario import preset
+    (neuroadapt.studies.bench.baselines, written independently for the thesis bench)."""
+    from neuroadapt.studies.bench import baselines
+    from neuroadapt.simulation.scenario.presets import preset
 
     s = preset("thesis-2link", controller="mlnn", variant="corrected")
     loop = cl._Loop(s, None)
@@ -113,7 +113,7 @@ def test_pid_through_all_three(monkeypatch):
 
 def test_disagreeing_baseline_is_an_error(monkeypatch):
     """A baseline law with a wrong gain is a different closed loop: no time is reported."""
-    from neuroadapt.bench.core import Disagreement
+    from neuroadapt.studies.bench.core import Disagreement
 
     orig = cl._Loop.law
 

@@ -26,7 +26,8 @@ import neuroadapt
 SCRIPT = r"""
 import json, sys
 import neuroadapt as na
-from neuroadapt import controllers as ctl, scenario as sc
+from neuroadapt.definitions import controllers as ctl
+from neuroadapt.simulation import scenario as sc
 from neuroadapt._kernels import cache_dir, loop
 args = json.loads(sys.argv[1])
 if args.get("kp_default"):  # the gain default changed in the configuration code

@@ -21,7 +21,7 @@ import sys
 import numpy as np
 import pytest
 
-import neuroadapt.models as nm
+import neuroadapt.definitions.models as nm
 from neuroadapt._kernels import chain as ck
 from neuroadapt._kernels import plants as pk
 from neuroadapt.errors import ScenarioError
@@ -343,7 +343,7 @@ def test_bad_model_files_are_refused(case, tmp_path):
         nm.load(path)
     from typer.testing import CliRunner
 
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
 
     res = CliRunner().invoke(app, ["models", str(path)])
     assert res.exit_code == 2, res.output
@@ -369,7 +369,7 @@ def test_good_urdf_fixed_joint_fused(tmp_path):
 def test_cli_lists_models():
     from typer.testing import CliRunner
 
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
 
     res = CliRunner().invoke(app, ["models"])
     assert res.exit_code == 0, res.output
@@ -384,7 +384,7 @@ ALLOC = r"""
 import json, numpy as np
 from numba import njit
 from numba.core.runtime import rtsys
-import neuroadapt.models as nm
+import neuroadapt.definitions.models as nm
 from neuroadapt._kernels import chain as ck
 
 @njit(cache=False)

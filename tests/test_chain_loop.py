@@ -11,9 +11,10 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import neuroadapt as na
-from neuroadapt import models
+from neuroadapt.definitions import models
 from neuroadapt.errors import ScenarioError
-from neuroadapt.scenario import THESIS_TORQUE_RANGE, Scenario
+from neuroadapt.simulation.scenario.presets import THESIS_TORQUE_RANGE
+from neuroadapt.simulation.scenario.schema import Scenario
 
 NO_DZ = {"actuator.deadzone.kind": "none", "actuator.inverse.enabled": False}
 
@@ -210,8 +211,8 @@ def test_sampled_data_sensors_and_actuator_chain_on_the_panda():
 def test_figures_and_animations_for_any_joint_count(tmp_path):
     from PIL import Image
 
-    from neuroadapt import plots
-    from neuroadapt.animation import animate_arm, planar_basis
+    from neuroadapt.faces import plots
+    from neuroadapt.faces.animation import animate_arm, planar_basis
 
     res = na.simulate(na.preset("panda-track", overrides={"simulation.horizon": 0.05}))
     fig = plots.plot_result(res)

@@ -21,9 +21,9 @@ from PIL import Image
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt.cli import app
-from neuroadapt.controllers import KINDS, ONE_LINK_DEFAULTS
-from neuroadapt.effort import scaled
+from neuroadapt.faces.cli import app
+from neuroadapt.definitions.controllers import KINDS, ONE_LINK_DEFAULTS
+from neuroadapt.studies.effort import scaled
 
 H = ["--set", "simulation.horizon=0.1"]
 ARRAYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "e", "r", "tau", "u", "tau_in", "f_hat", "f_true",
@@ -207,7 +207,7 @@ def test_run_set_takes_effect():
 
 
 def test_run_out_writes_everything(tmp_path):
-    from neuroadapt._outdir import MARKER, write_marker
+    from neuroadapt.studies._outdir import MARKER, write_marker
 
     out = tmp_path / "run"
     (out).mkdir()
@@ -221,7 +221,7 @@ def test_run_out_writes_everything(tmp_path):
     assert json.loads((out / "metrics.json").read_text()) == printed
     s = na.Scenario.from_toml(out / "scenario.toml")
     assert s == na.preset("thesis-2link", overrides={"simulation.horizon": 0.1})
-    from neuroadapt.io import read_timeseries
+    from neuroadapt.simulation.results import read_timeseries
 
     df = read_timeseries(out / "timeseries.parquet")
     assert df.attrs["units"]["tau_1"] == "N m" and df.attrs["units"]["q_2"] == "rad"
@@ -241,7 +241,7 @@ def test_run_out_not_writable(tmp_path):
 
 # ---- divergence: exit 3, time and state, nothing written -----------------------------
 def test_run_diverged_exit_3(tmp_path):
-    from neuroadapt._outdir import MARKER, write_marker
+    from neuroadapt.studies._outdir import MARKER, write_marker
 
     out = tmp_path / "out"
     out.mkdir()

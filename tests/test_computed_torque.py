@@ -17,9 +17,9 @@ from scipy.optimize import fsolve
 from neuroadapt._kernels import chain as kchain
 from neuroadapt._kernels import plants as kplants
 from neuroadapt.errors import ScenarioError
-from neuroadapt.laws._model import model_array, model_of
-from neuroadapt.scenario import preset
-from neuroadapt.simulate import simulate
+from neuroadapt.definitions.laws._model import model_array, model_of
+from neuroadapt.simulation.scenario.presets import preset
+from neuroadapt.simulation.simulate import simulate
 
 #: the thesis deadzone off: no deadzone and no inverse (the laws do not compensate it)
 NO_DZ = {"actuator.deadzone.kind": "none", "actuator.inverse.enabled": False}

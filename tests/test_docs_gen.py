@@ -9,16 +9,17 @@ from typing import Optional
 
 from pydantic import BaseModel
 
-from neuroadapt import controllers as ctl
-from neuroadapt import docs_gen
-from neuroadapt.scenario import PosFloat, Scenario
+from neuroadapt.definitions import controllers as ctl
+from neuroadapt.faces import docs_gen
+from neuroadapt.simulation.scenario.sections import PosFloat
+from neuroadapt.simulation.scenario.schema import Scenario
 
 PAGE = Path(__file__).resolve().parents[1] / "docs" / "scenario.md"
 
 
 def test_checked_in_page_is_current():
     assert PAGE.read_text() == docs_gen.render(), \
-        "docs/scenario.md is not current: run `python -m neuroadapt.docs_gen` and commit it"
+        "docs/scenario.md is not current: run `python -m neuroadapt.faces.docs_gen` and commit it"
 
 
 def _paths(model: type[BaseModel], prefix: str = ""):

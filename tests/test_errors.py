@@ -11,7 +11,7 @@ import tomli_w
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt.cli import app
+from neuroadapt.faces.cli import app
 from neuroadapt.errors import did_you_mean
 
 CORPUS = Path(__file__).parent / "bad_scenarios"
@@ -78,7 +78,8 @@ def test_misspelling_gets_the_right_suggestion(tmp_path, what, args, suggestion)
 
 
 def test_sweep_and_tune_paths_get_suggestions(tmp_path):
-    from neuroadapt import sweep, tune_spec
+    from neuroadapt.studies import sweep
+    from neuroadapt.studies.tune import spec as tune_spec
 
     d = {"name": "t", "samples": 2, "controllers": ["pid"],
          "base": {"preset": "thesis-2lnk"}, "params": []}

@@ -56,9 +56,9 @@ def test_core_dependencies_exclude_the_optional_ones():
 def test_run_compare_reproduce_path_without_optional_packages(tmp_path):
     code = """
     import json, sys
-    import neuroadapt as na, neuroadapt.cli, neuroadapt.reproduce, neuroadapt.comparison
+    import neuroadapt as na, neuroadapt.faces.cli, neuroadapt.studies.reproduce, neuroadapt.studies.comparison
     from typer.testing import CliRunner
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
     loaded = sorted(m for m in sys.modules if m.split(".")[0] in {optional!r})
     s = na.preset("thesis-2link", controller="pid", overrides={{"simulation.horizon": 0.05, "simulation.dt": 1e-3}})
     ise = na.simulate(s).metrics["ise"]
@@ -89,8 +89,8 @@ def test_run_compare_reproduce_path_without_optional_packages(tmp_path):
 
 
 def test_import_does_not_load_optional_packages():
-    """``python -X importtime -c "import neuroadapt, neuroadapt.cli"`` lists no optional package."""
-    p = subprocess.run([sys.executable, "-X", "importtime", "-c", "import neuroadapt, neuroadapt.cli"],
+    """``python -X importtime -c "import neuroadapt, neuroadapt.faces.cli"`` lists no optional package."""
+    p = subprocess.run([sys.executable, "-X", "importtime", "-c", "import neuroadapt, neuroadapt.faces.cli"],
                        env={**os.environ, "PYTHONPATH": str(ROOT / "src")}, capture_output=True, text=True,
                        timeout=300)
     assert p.returncode == 0, p.stderr

@@ -2,7 +2,7 @@
 controller keeps one colour and line style across the figures of a report.
 
 The figures keep their axes' labels and legend styles in their PNG metadata
-(:func:`neuroadapt.plots.describe`); these tests read the written files back."""
+(:func:`neuroadapt.faces.plots.describe`); these tests read the written files back."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ import pytest
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt import plots
-from neuroadapt.cli import app
+from neuroadapt.faces import plots
+from neuroadapt.faces.cli import app
 
 UNIT = re.compile(r"\[[^\]]+\]|\([^)]+\)")
 SHORT = {"simulation.horizon": 0.5, "simulation.dt": 1e-3}
@@ -122,7 +122,8 @@ def test_run_and_compare_figures(tmp_path):
 
 
 def test_sweep_figures(tmp_path):
-    from neuroadapt import sweep, sweep_report
+    from neuroadapt.studies import sweep
+    from neuroadapt.faces.reports import sweep_report
 
     d = {"name": "fig", "samples": 4, "seed": 1, "chunk_size": 4, "base": {"preset": "thesis-2link", "overrides": SHORT},
          "controllers": ["pid", "adaptive", {"kind": "mlnn", "variant": "corrected"}],
@@ -142,7 +143,7 @@ def test_sweep_figures(tmp_path):
 
 def test_tune_figures(tmp_path):
     optuna = pytest.importorskip("optuna")
-    from neuroadapt import tune_report
+    from neuroadapt.faces.reports import tune_report
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))

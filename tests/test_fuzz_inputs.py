@@ -33,13 +33,14 @@ from hypothesis import strategies as st
 from pydantic import BaseModel
 from typer.testing import CliRunner
 
-from neuroadapt import controllers as ctl
-from neuroadapt import sweep as sw
-from neuroadapt.cli import app
+from neuroadapt.definitions import controllers as ctl
+from neuroadapt.studies import sweep as sw
+from neuroadapt.faces.cli import app
 from neuroadapt.errors import ScenarioError, SimulationDiverged
-from neuroadapt.scenario import PRESETS, Scenario, preset
-from neuroadapt.sweep import SweepDef
-from neuroadapt.tune_spec import TuneSpec
+from neuroadapt.simulation.scenario.presets import PRESETS, preset
+from neuroadapt.simulation.scenario.schema import Scenario
+from neuroadapt.studies.sweep.spec import SweepDef
+from neuroadapt.studies.tune.spec import TuneSpec
 
 ROOT = Path(__file__).resolve().parent.parent
 SCALE = float(os.environ.get("NEUROADAPT_FUZZ_SCALE", "1"))

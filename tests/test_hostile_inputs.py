@@ -13,9 +13,11 @@ import pytest
 import tomli_w
 from typer.testing import CliRunner
 
-from neuroadapt.cli import app
+from neuroadapt.faces.cli import app
 from neuroadapt.errors import ScenarioError
-from neuroadapt.scenario import MAX_FILE_BYTES, Scenario, preset
+from neuroadapt.simulation.scenario.files import MAX_FILE_BYTES
+from neuroadapt.simulation.scenario.schema import Scenario
+from neuroadapt.simulation.scenario.presets import preset
 
 H = ["--set", "simulation.horizon=0.1"]
 
@@ -242,8 +244,8 @@ def test_tune_monte_carlo_distributions_are_checked(tmp_path):
 
 
 def test_grid_larger_than_int64_enumerates(tmp_path):
-    from neuroadapt import sampling
-    from neuroadapt.sweep import from_dict
+    from neuroadapt.studies import sampling
+    from neuroadapt.studies.sweep.spec import from_dict
 
     d = from_dict({"samples": 1, "controllers": ["pid"], "base": {"preset": "thesis-2link"},
                    "params": [{"path": f"reference.harmonics.{i}", "kind": "grid", "values": list(range(1000))}
@@ -270,13 +272,13 @@ def test_solve_ivp_failure_reports_the_solvers_message():
 
 # ---- the safety net ------------------------------------------------------------------------------------
 def test_an_unexpected_exception_is_one_line_and_exit_1(monkeypatch, capsys):
-    import neuroadapt.cli as cli
-    import neuroadapt.simulate  # noqa: F401  (the module, shadowed by the function in the package)
+    import neuroadapt.faces.cli as cli
+    import neuroadapt.simulation.simulate  # noqa: F401  (the module, shadowed by the function in the package)
 
     def boom(*a, **k):
         raise KeyError("\x1b[2J[/]")
 
-    monkeypatch.setattr(sys.modules["neuroadapt.simulate"], "simulate", boom)
+    monkeypatch.setattr(sys.modules["neuroadapt.simulation.simulate"], "simulate", boom)
     monkeypatch.setattr(sys, "argv", ["neuroadapt", "run", "thesis-2link"])
     monkeypatch.delenv("NEUROADAPT_DEBUG", raising=False)
     with pytest.raises(SystemExit) as exit_:
@@ -289,7 +291,7 @@ def test_an_unexpected_exception_is_one_line_and_exit_1(monkeypatch, capsys):
 def test_solve_ivp_that_crawls_stops_at_its_evaluation_budget():
     """The one-link adaptive loop chatters across the deadzone: DOP853 takes ever smaller
     steps (minutes for 0.05 s); it stops after 100 evaluations per step dt, exit 3."""
-    from neuroadapt.simulate import SOLVE_IVP_EVALUATIONS_PER_STEP
+    from neuroadapt.simulation.simulate import SOLVE_IVP_EVALUATIONS_PER_STEP
 
     res = invoke("run", "thesis-1link", "--set", "simulation.method='solve_ivp'", "--set", "simulation.horizon=0.05")
     assert res.exit_code == 3, res.output
@@ -313,8 +315,8 @@ def test_negative_zero_init_scale_runs():
 
 
 def test_uniform_between_zero_and_negative_zero():
-    from neuroadapt import sampling
-    from neuroadapt.sweep import from_dict
+    from neuroadapt.studies import sampling
+    from neuroadapt.studies.sweep.spec import from_dict
 
     d = from_dict({"samples": 1, "controllers": ["pid"], "base": {"preset": "thesis-2link"},
                    "params": [{"path": "simulation.seed", "kind": "uniform", "low": 0.0, "high": -0.0}]})

@@ -6,7 +6,7 @@ import pytest
 
 import neuroadapt as na
 from neuroadapt._kernels import loop
-from neuroadapt.simulate import assemble
+from neuroadapt.simulation.simulate import assemble
 
 from thesis_blocks import closed_loop
 

@@ -1,4 +1,4 @@
-"""Result → pandas DataFrame / Parquet / JSON, with units (neuroadapt.io)."""
+"""Result → pandas DataFrame / Parquet / JSON, with units (neuroadapt.simulation.results)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pyarrow.parquet as pq
 import pytest
 
 import neuroadapt as na
-from neuroadapt import io
+from neuroadapt.simulation import results as io
 
 SHORT = {"simulation.horizon": 0.05, "simulation.stride": 5}
 

@@ -21,7 +21,7 @@ SCRIPT = r"""
 import gc, json, sys
 from numba.core.runtime import rtsys
 import neuroadapt as na
-from neuroadapt.scenario import Scenario
+from neuroadapt.simulation.scenario.schema import Scenario
 
 def short(s, **extra):
     return s.with_overrides({"simulation.horizon": 0.02, **extra})

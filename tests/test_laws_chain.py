@@ -22,11 +22,11 @@ import numpy as np
 import pytest
 
 import neuroadapt as na
-from neuroadapt import models
+from neuroadapt.definitions import models
 from neuroadapt._kernels import chain as ck
 from neuroadapt._kernels import layout
 from neuroadapt._kernels.laws import slnn as slnn_kernel
-from neuroadapt.simulate import assemble
+from neuroadapt.simulation.simulate import assemble
 
 #: No deadzone, no inverse, no saturation: τ_in = τ.
 IDEAL = {"actuator.deadzone.kind": "none", "actuator.inverse.enabled": False, "actuator.chain": []}

@@ -39,26 +39,19 @@ LAYERS: dict[str, int] = {
     "neuroadapt.errors": FOUNDATIONS, "neuroadapt._config": FOUNDATIONS, "neuroadapt._extras": FOUNDATIONS,
     "neuroadapt._version": FOUNDATIONS, "neuroadapt._format": FOUNDATIONS, "neuroadapt._files": FOUNDATIONS,
     "neuroadapt._kernels": FOUNDATIONS,
-    "neuroadapt.models": DEFINITIONS, "neuroadapt.actuators": DEFINITIONS, "neuroadapt.sensors": DEFINITIONS,
-    "neuroadapt.references": DEFINITIONS, "neuroadapt.controllers": DEFINITIONS, "neuroadapt.laws": DEFINITIONS,
-    "neuroadapt.scenario": SIMULATION, "neuroadapt.simulate": SIMULATION, "neuroadapt.io": SIMULATION,
-    "neuroadapt.metrics": SIMULATION, "neuroadapt.python_loop": SIMULATION,
-    "neuroadapt.comparison": STUDIES, "neuroadapt.effort": STUDIES, "neuroadapt.sampling": STUDIES,
-    "neuroadapt._base": STUDIES, "neuroadapt.reproduce": STUDIES, "neuroadapt.sweep": STUDIES,
-    "neuroadapt.sweep_stats": STUDIES, "neuroadapt.tune": STUDIES, "neuroadapt.tune_spec": STUDIES,
-    "neuroadapt.bench": STUDIES, "neuroadapt._outdir": STUDIES, "neuroadapt.warmup": STUDIES,
-    "neuroadapt.plots": FACES, "neuroadapt.animation": FACES, "neuroadapt._report": FACES,
-    "neuroadapt.sweep_report": FACES, "neuroadapt.tune_report": FACES, "neuroadapt.cli": FACES,
-    "neuroadapt.docs_gen": FACES, "neuroadapt._api": FACES,
+    "neuroadapt.definitions": DEFINITIONS,
+    "neuroadapt.simulation": SIMULATION,
+    "neuroadapt.studies": STUDIES,
+    "neuroadapt.faces": FACES,
 }
 
 #: The documented delegates upwards: (module, function, imported module).  A result object's
 #: ``plot()`` draws it (a face), and a study module called as a function
 #: (``neuroadapt.sweep(...)``) runs the public API function that also writes the report.
 DELEGATES: set[tuple[str, str, str]] = {
-    ("neuroadapt.simulate", "Result.plot", "neuroadapt.plots"),
-    ("neuroadapt.sweep", "_call", "neuroadapt._api"),
-    ("neuroadapt.tune", "_call", "neuroadapt._api"),
+    ("neuroadapt.simulation.results", "Result.plot", "neuroadapt.faces.plots"),
+    ("neuroadapt.studies.sweep", "_call", "neuroadapt.faces.api"),
+    ("neuroadapt.studies.tune", "_call", "neuroadapt.faces.api"),
 }
 # --- end of layer map ---
 
@@ -81,7 +74,7 @@ def layer(module: str) -> int | None:
 
 
 def _owner(target: str) -> str:
-    """The module an imported dotted name lives in (``neuroadapt.scenario.Scenario`` → ``neuroadapt.scenario``)."""
+    """The module an imported dotted name lives in (``neuroadapt.simulation.scenario.Scenario`` → ``neuroadapt.simulation.scenario``)."""
     while target not in MODULES and "." in target:
         target = target.rpartition(".")[0]
     return target
@@ -212,6 +205,6 @@ def test_no_import_cycle(module):
 
 def test_the_check_finds_an_upward_import_and_a_cycle():
     """The checker itself: a kernel importing a face is upward, and a two-module loop is a cycle."""
-    assert layer("neuroadapt._kernels.loop") < layer("neuroadapt.cli._common")
+    assert layer("neuroadapt._kernels.loop") < layer("neuroadapt.faces.cli._common")
     assert _cycles({"a": {"b"}, "b": {"a"}, "c": {"a"}}) == [["a", "b"]]
     assert _cycles({"a": {"b"}, "b": set()}) == []

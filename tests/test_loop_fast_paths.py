@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import neuroadapt as na
-import neuroadapt.models as nm
-from neuroadapt.bench import chain_laws as cl
+import neuroadapt.definitions.models as nm
+from neuroadapt.studies.bench import chain_laws as cl
 
 N = 60
 DT = 1e-4

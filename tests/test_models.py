@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import neuroadapt as na
-from neuroadapt.models import OneLinkMotor, TwoLinkArm
+from neuroadapt.definitions.models import OneLinkMotor, TwoLinkArm
 
 ARM = TwoLinkArm()
 

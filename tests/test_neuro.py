@@ -8,7 +8,7 @@ from neuroadapt._kernels import controllers as kc
 from neuroadapt._kernels.laws import slnn as slnn_kernel
 from neuroadapt._kernels.layout import unpack
 from neuroadapt._kernels import loop
-from neuroadapt.simulate import assemble
+from neuroadapt.simulation.simulate import assemble
 
 from thesis_blocks import mlnn, slnn
 

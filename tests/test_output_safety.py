@@ -23,8 +23,8 @@ import pytest
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt import _outdir
-from neuroadapt.cli import app
+from neuroadapt.studies import _outdir
+from neuroadapt.faces.cli import app
 
 SHORT = ["--set", "simulation.horizon=0.05"]
 
@@ -58,7 +58,7 @@ def sim_module():
     """The module neuroadapt.simulate (``neuroadapt.simulate`` is the function)."""
     import importlib
 
-    return importlib.import_module("neuroadapt.simulate")
+    return importlib.import_module("neuroadapt.simulation.simulate")
 
 
 # ---- what --out may write over ---------------------------------------------------------------
@@ -89,7 +89,7 @@ def test_folder_neuroadapt_did_not_write_survives(command, tmp_path):
 
 
 def test_reproduce_refuses_before_any_work(tmp_path, monkeypatch):
-    from neuroadapt import reproduce as rp
+    from neuroadapt.studies import reproduce as rp
 
     def never(progress=None):
         raise AssertionError("the study ran although --out was refused")
@@ -188,7 +188,7 @@ def test_sweep_and_tune_refuse_a_foreign_folder(tmp_path):
     res = invoke("sweep", str(sweep), "--out", str(run_out), "--no-progress")
     assert res.exit_code == 2 and "neuroadapt run" in said(res)
     # a new folder is created with the marker, and a rerun continues in it
-    from neuroadapt import sweep as sw
+    from neuroadapt.studies import sweep as sw
 
     out = tmp_path / "sw"
     d, _ = sw.load(sweep)
@@ -270,7 +270,7 @@ def test_stale_entries_of_dead_processes_only(tmp_path):
 def test_recording_estimate_matches_what_simulate_allocates():
     """The estimate bounds the arrays a Result holds (solve_ivp: twice the states, its own
     solution and our copy)."""
-    from neuroadapt.simulate import assemble, recording_nbytes
+    from neuroadapt.simulation.simulate import assemble, recording_nbytes
 
     for kind, method in (("mlnn", "rk4"), ("adaptive", "rk4"), ("pid", "solve_ivp")):
         s = na.preset("thesis-2link", controller=kind, overrides={"simulation.horizon": 0.02,
@@ -303,16 +303,16 @@ def test_memory_guard_refuses_a_5000_s_run_at_once(monkeypatch):
 
 
 def test_memory_guard_in_a_real_process(tmp_path):
-    from neuroadapt.simulate import available_memory, recording_nbytes
+    from neuroadapt.simulation.simulate import available_memory, recording_nbytes
 
-    from neuroadapt.simulate import assemble
+    from neuroadapt.simulation.simulate import assemble
 
     s = na.preset("thesis-2link", overrides={"simulation.horizon": 5000.0})
     if recording_nbytes(s, assemble(s)) <= 0.5 * available_memory():
         pytest.skip("this machine has the memory for a 5 000 s recording")
     at_once = recording_nbytes(s) > 0.5 * available_memory()  # refused before any kernel is loaded
     # the command's own time, from main() on (importing the package takes seconds on a busy machine)
-    code = ("import sys, time\nfrom neuroadapt.cli import main\nt = time.perf_counter()\n"
+    code = ("import sys, time\nfrom neuroadapt.faces.cli import main\nt = time.perf_counter()\n"
             "try:\n    main()\nfinally:\n    print(f'took {time.perf_counter() - t}', file=sys.stderr)")
     p = subprocess.run([sys.executable, "-c", code, "run", "thesis-2link", "--set", "simulation.horizon=5000"],
                        cwd=tmp_path, capture_output=True, text=True, timeout=120)

@@ -12,8 +12,8 @@ import pytest
 from PIL import Image
 
 import neuroadapt as na
-from neuroadapt import plots
-from neuroadapt.animation import animate_arm, forward_kinematics
+from neuroadapt.faces import plots
+from neuroadapt.faces.animation import animate_arm, forward_kinematics
 
 
 @pytest.fixture(scope="module")

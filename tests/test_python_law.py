@@ -15,7 +15,7 @@ import pytest
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt.cli import app
+from neuroadapt.faces.cli import app
 from neuroadapt.errors import ScenarioError, UserCodeError
 
 SIGNALS = ("q", "qd", "e", "r", "tau", "u", "tau_in", "q_des")

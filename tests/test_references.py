@@ -3,7 +3,7 @@
 import numpy as np
 
 import neuroadapt as na
-from neuroadapt.references import evaluate
+from neuroadapt.definitions.references import evaluate
 
 
 def test_thesis_path_and_exact_derivatives():

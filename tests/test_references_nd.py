@@ -15,11 +15,11 @@ from scipy.interpolate import BPoly, PPoly
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt import references as refs
+from neuroadapt.definitions import references as refs
 from neuroadapt._kernels import references as _k
-from neuroadapt.cli import app
+from neuroadapt.faces.cli import app
 from neuroadapt.errors import ScenarioError
-from neuroadapt.scenario import Scenario
+from neuroadapt.simulation.scenario.schema import Scenario
 
 TIMES = [0.0, 0.8, 2.0, 2.5]
 WAYPOINTS = [[0.0, 1.0], [1.0, -0.5], [0.3, 0.2], [0.3, 1.1]]

@@ -20,11 +20,11 @@ from pydantic import Field
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt import laws
+from neuroadapt.definitions import laws
 from neuroadapt._kernels.layout import at, slots
 from neuroadapt._kernels.signals import R, TAU
-from neuroadapt.cli import app
-from neuroadapt.laws import Context, Law
+from neuroadapt.faces.cli import app
+from neuroadapt.definitions.laws import Context, Law
 
 # ---- the extra law: its kernel (this module is its kernel module) ----------------------
 CODE = 100
@@ -179,7 +179,7 @@ def test_simulate_equals_the_equivalent_pid(p_on_r):
     close(na.simulate(sp).q, na.simulate(pid_equivalent(sp)).q)
     # a shipped law in the same process still runs the shipped, cached loop
     from neuroadapt._kernels import loop
-    from neuroadapt.laws._extension import loop_for
+    from neuroadapt.definitions.laws._extension import loop_for
 
     assert loop_for(laws.get("pid").kernel.CODE) is loop and loop_for(CODE) is not loop
 
@@ -191,7 +191,7 @@ def test_compare_and_its_report(p_on_r, tmp_path):
     assert s.controller.k == 5.0  # its defaults
     close(cmp.results["p_on_r"].q, na.simulate(pid_equivalent(s)).q)
     assert cmp.metrics.loc["p_on_r", "ise"] == na.simulate(s).metrics["ise"]
-    from neuroadapt import plots
+    from neuroadapt.faces import plots
 
     assert plots.style("p_on_r")["color"] == "#44aa99" and plots.COLOURS["p_on_r"] == "#44aa99"
     assert plots.label(cmp.results["p_on_r"]) == "P on r"
@@ -208,7 +208,7 @@ def test_compare_and_its_report(p_on_r, tmp_path):
 
 
 def test_effort_matching_scales_its_declared_gain(p_on_r):
-    from neuroadapt import effort
+    from neuroadapt.studies import effort
 
     s = na.preset("thesis-2link", controller="p_on_r", overrides=SHORT)
     assert effort.scaled(s, 2.0).controller.k == 2.0 * s.controller.k
@@ -222,7 +222,7 @@ def test_sweep(p_on_r, tmp_path):
     res = na.sweep(d, out=tmp_path / "sw", workers=1, report=True)
     rows = res.samples[res.samples["controller"] == "p_on_r"].sort_values("sample")
     assert len(rows) == 2 and (rows["status"] == "ok").all()
-    from neuroadapt.sweep import sample_scenario
+    from neuroadapt.studies.sweep.plan import sample_scenario
 
     for _, row in rows.iterrows():
         s = sample_scenario(res.plan, int(row["sample"]), "p_on_r")
@@ -234,7 +234,7 @@ def test_sweep(p_on_r, tmp_path):
 
 def test_tune(p_on_r, tmp_path):
     optuna = pytest.importorskip("optuna")
-    from neuroadapt import tune as T
+    from neuroadapt.studies import tune as T
 
     spec = {"controller": "p_on_r", "base": {"preset": "thesis-2link", "overrides": SHORT},
             "gain": [{"path": "controller.k", "low": 0.5, "high": 20.0}],

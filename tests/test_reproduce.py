@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from neuroadapt import reproduce as rp
+from neuroadapt.studies import reproduce as rp
 
 pytestmark = pytest.mark.slow
 
@@ -241,7 +241,7 @@ def test_failed_run_leaves_no_folder(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
     from neuroadapt import SimulationDiverged
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
 
     def boom(progress=None):
         raise SimulationDiverged(1.25, {"q": np.array([1e7, 0.0])}, 1e6)
@@ -256,7 +256,7 @@ def test_failed_run_leaves_no_folder(tmp_path, monkeypatch):
 def test_out_is_a_file(tmp_path):
     from typer.testing import CliRunner
 
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
 
     f = tmp_path / "taken"
     f.write_text("x")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import neuroadapt as na
-from neuroadapt.sensors import quantise
+from neuroadapt.definitions.sensors import quantise
 
 
 def run(controller="pid", variant=None, **over):
@@ -153,7 +153,7 @@ def test_inactive_elements_leave_the_thesis_run_unchanged():
 def test_hardware_like_example_runs_as_documented():
     from pathlib import Path
 
-    from neuroadapt.scenario import Scenario
+    from neuroadapt.simulation.scenario.schema import Scenario
 
     path = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "hardware-like.toml"
     s = Scenario.from_toml(path)
@@ -172,8 +172,8 @@ def test_applied_torque_and_saturation_metrics_follow_the_recorded_signals():
 
     from typer.testing import CliRunner
 
-    from neuroadapt.cli import app
-    from neuroadapt.scenario import Scenario
+    from neuroadapt.faces.cli import app
+    from neuroadapt.simulation.scenario.schema import Scenario
 
     path = Path(__file__).resolve().parents[1] / "examples" / "scenarios" / "hardware-like.toml"
     s = Scenario.from_toml(path).with_overrides({"simulation.horizon": 0.5})

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import neuroadapt as na
-from neuroadapt.scenario import Scenario
+from neuroadapt.simulation.scenario.schema import Scenario
 
 
 def test_presets_and_defaults():

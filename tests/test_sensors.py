@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from neuroadapt import sensors as S
+from neuroadapt.definitions import sensors as S
 from neuroadapt._kernels import sensors as K
 from neuroadapt.errors import ScenarioError
-from neuroadapt.scenario import preset
+from neuroadapt.simulation.scenario.presets import preset
 
 TS = 1e-3
 

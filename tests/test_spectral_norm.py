@@ -221,7 +221,7 @@ def test_deterministic():
 def test_in_the_mlnn_run():
     """Along a thesis-variant MLNN run, the kernel's norms of V̂(t) equal numpy's."""
     import neuroadapt as na
-    from neuroadapt.bench._jit import spectral_norms
+    from neuroadapt.studies.bench._jit import spectral_norms
 
     s = na.preset("thesis-2link", controller="mlnn", variant="thesis",
                   overrides={"simulation.horizon": 0.2, "simulation.stride": 20})

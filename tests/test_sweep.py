@@ -14,8 +14,10 @@ import pytest
 from typer.testing import CliRunner
 
 import neuroadapt as na
-from neuroadapt import sampling, sweep, sweep_report, sweep_stats
-from neuroadapt.cli import app
+from neuroadapt.studies import sampling, sweep
+from neuroadapt.faces.reports import sweep_report
+from neuroadapt.studies.sweep import analysis as sweep_stats
+from neuroadapt.faces.cli import app
 
 runner = CliRunner()
 
@@ -71,7 +73,7 @@ def test_outputs_and_rows(reference):
         assert (reference / name).is_file(), name
     html = (reference / "report.html").read_text()
     assert "data:image/png;base64," in html and "at least 70" in html
-    from neuroadapt._outdir import MARKER, marker_command
+    from neuroadapt.studies._outdir import MARKER, marker_command
 
     assert marker_command(reference) == "sweep"  # neuroadapt's own output folder
     assert not any(p.name.startswith(".") for p in reference.rglob("*") if p.name != MARKER)  # no temporary file
@@ -286,7 +288,7 @@ def test_example_sweeps_are_valid():
 
 
 def test_pareto_front():
-    from neuroadapt.sweep_report import pareto_front
+    from neuroadapt.faces.reports.sweep_report import pareto_front
 
     x = np.array([1.0, 2.0, 3.0, 2.5, 0.5])
     y = np.array([5.0, 3.0, 1.0, 4.0, 9.0])
@@ -323,7 +325,7 @@ def test_effort_matching_on_a_falling_branch(tmp_path):
     target = 12.0
     over = {"simulation.horizon": 2.0, "simulation.dt": 1e-3}
     nominal = na.preset("thesis-2link", controller="slnn", overrides=over)
-    from neuroadapt.effort import scaled
+    from neuroadapt.studies.effort import scaled
 
     assert na.simulate(scaled(nominal, 0.1)).metrics["rms_tau"] > target > na.simulate(
         scaled(nominal, 3.0)).metrics["rms_tau"]

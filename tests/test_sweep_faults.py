@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 
 import neuroadapt as na
-from neuroadapt import sweep
+from neuroadapt.studies import sweep
 
 pytestmark = [pytest.mark.slow, pytest.mark.timeout(300)]
 
@@ -36,7 +36,7 @@ DEF = {
     "params": [{"path": "actuator.deadzone.d_plus", "kind": "uniform", "low": 0.25, "high": 0.45},
                {"path": "plant.p3", "kind": "uniform", "low": 0.8, "high": 1.2, "mode": "scale"}],
 }
-CLI = [sys.executable, "-c", "from neuroadapt.cli import main; main()"]
+CLI = [sys.executable, "-c", "from neuroadapt.faces.cli import main; main()"]
 
 
 def sha(path: Path) -> str:
@@ -169,7 +169,7 @@ def test_an_end_of_a_distribution_that_is_invalid_is_refused_up_front(tmp_path):
 
 def _first_invalid(mean: float, std: float, seed: int) -> int:
     """First sample index whose d_plus ~ N(mean, std) (drawn from SeedSequence([seed, i]),
-    independently of neuroadapt.sampling) gives an invalid scenario."""
+    independently of neuroadapt.studies.sampling) gives an invalid scenario."""
     import numpy as np
 
     base = na.preset("thesis-2link", controller="adaptive")
@@ -185,7 +185,7 @@ def _first_invalid(mean: float, std: float, seed: int) -> int:
 def test_invalid_sample_after_the_checked_ones_stops_the_sweep_in_its_chunk(tmp_path):
     from typer.testing import CliRunner
 
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
 
     # d_plus ~ N(0.35, 0.11): invalid below 0.05 (d_plus minus its amplitude must stay > 0),
     # about 1 draw in 300; a seed whose first invalid sample lies after the checked 64
@@ -259,7 +259,7 @@ def test_each_dask_future_is_dropped_once_its_part_is_written(tmp_path):
 def test_unreachable_scheduler_exits_2_fast_and_leaves_nothing(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
 
     f = _write_def(tmp_path, TINY)
     monkeypatch.chdir(tmp_path)
@@ -286,7 +286,7 @@ def test_default_out_is_one_safe_path_component(name, folder):
 def test_sweep_named_to_escape_writes_inside_the_current_folder(tmp_path, monkeypatch):
     from typer.testing import CliRunner
 
-    from neuroadapt.cli import app
+    from neuroadapt.faces.cli import app
 
     f = _write_def(tmp_path, {**TINY, "samples": 1, "name": "x/../../../escaped"})
     here = tmp_path / "a" / "b" / "c"

@@ -1,4 +1,4 @@
-"""Sampling of scenario fields (neuroadapt.sampling): distributions, seeds, grids, vectors."""
+"""Sampling of scenario fields (neuroadapt.studies.sampling): distributions, seeds, grids, vectors."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import pytest
 from pydantic import TypeAdapter
 
 import neuroadapt as na
-from neuroadapt import sampling
+from neuroadapt.studies import sampling
 from neuroadapt.errors import ScenarioError
 
 P = TypeAdapter(list[sampling.Param])

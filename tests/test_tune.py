@@ -20,9 +20,9 @@ optuna = pytest.importorskip("optuna")
 from typer.testing import CliRunner  # noqa: E402
 
 import neuroadapt as na  # noqa: E402
-from neuroadapt import sampling  # noqa: E402
-from neuroadapt import tune as T  # noqa: E402
-from neuroadapt.cli import app  # noqa: E402
+from neuroadapt.studies import sampling  # noqa: E402
+from neuroadapt.studies import tune as T  # noqa: E402
+from neuroadapt.faces.cli import app  # noqa: E402
 
 #: The one-link motor under PID from poor gains: 3 s, dt = 1e-3 (fast).
 POOR = {"controller.kp": [0.5], "controller.ki": [0.1], "controller.kd": [0.2],
@@ -174,7 +174,7 @@ def test_cli_writes_best_toml_that_reproduces_the_best_trial(tmp_path):
     best = na.Scenario.from_toml(out / "best.toml")
     # the file alone (no tune machinery) reproduces the objective exactly
     assert na.simulate(best).metrics["ise"] == st.best_value
-    from neuroadapt.cli._common import load_scenario
+    from neuroadapt.faces.cli._common import load_scenario
     assert load_scenario(str(out / "best.toml")) == best  # what `neuroadapt run` loads
     html = (out / "report.html").read_text()
     assert "data:image/png;base64," in html and "<table>" in html
@@ -182,7 +182,7 @@ def test_cli_writes_best_toml_that_reproduces_the_best_trial(tmp_path):
 
 
 def test_importance_needs_two_params_and_enough_trials(tmp_path):
-    from neuroadapt import tune_report
+    from neuroadapt.faces.reports import tune_report
 
     one = T.from_dict(spec(gain=[PID_1LINK["gain"][0]], study={"trials": 3}))
     st = T.optimize(one, T.default_storage(tmp_path))
@@ -240,7 +240,7 @@ def test_unreadable_tune_file_and_bad_storage_exit_2(tmp_path):
 
 # ---- resume after SIGKILL ----------------------------------------------------------------
 def _cli(*args):
-    return [sys.executable, "-c", "from neuroadapt.cli import main; main()", *args]
+    return [sys.executable, "-c", "from neuroadapt.faces.cli import main; main()", *args]
 
 
 @pytest.mark.slow
@@ -327,7 +327,7 @@ def test_old_tune_base_keys_are_refused_naming_the_new_ones(tmp_path, base, need
 def test_tune_and_sweep_files_share_the_base_section(tmp_path):
     """The same [base] table (preset or file, plus overrides) resolves to the same scenario
     in a tune file and in a sweep file."""
-    from neuroadapt import sweep
+    from neuroadapt.studies import sweep
 
     na.preset("thesis-1link", overrides={"plant.J": 0.05}).to_toml(tmp_path / "motor.toml")
     for base in ({"preset": "thesis-1link", "overrides": POOR}, {"file": "motor.toml", "overrides": POOR}):

@@ -19,7 +19,7 @@ optuna = pytest.importorskip("optuna")
 
 from test_tune import PID_1LINK, POOR  # noqa: E402
 
-from neuroadapt import tune as T  # noqa: E402
+from neuroadapt.studies import tune as T  # noqa: E402
 
 URL = os.environ.get("NEUROADAPT_TEST_PG_URL",
                      "postgresql://neuroadapt:neuroadapt@127.0.0.1:5432/neuroadapt_test")
@@ -41,7 +41,7 @@ def pg_url():
 
 
 def _cli(*args):
-    return [sys.executable, "-c", "from neuroadapt.cli import main; main()", *args]
+    return [sys.executable, "-c", "from neuroadapt.faces.cli import main; main()", *args]
 
 
 @pytest.mark.slow

@@ -20,8 +20,8 @@ from test_tune import PID_1LINK  # noqa: E402
 from typer.testing import CliRunner  # noqa: E402
 
 import neuroadapt as na  # noqa: E402
-from neuroadapt import tune as T  # noqa: E402
-from neuroadapt.cli import app  # noqa: E402
+from neuroadapt.studies import tune as T  # noqa: E402
+from neuroadapt.faces.cli import app  # noqa: E402
 
 D_PLUS = "actuator.deadzone.d_plus"
 #: A fast tune file: 0.5 s runs, 2 trials, a Monte Carlo set of 2 (held out: 2).
@@ -116,8 +116,8 @@ def test_storage_creation_race_is_retried(tmp_path, monkeypatch):
 
 RACE = """
 import sys, time
-from neuroadapt.cli import main
-import neuroadapt.tune, optuna, sqlalchemy  # imported before the start: the runs meet in open_study
+from neuroadapt.faces.cli import main
+import neuroadapt.studies.tune, optuna, sqlalchemy  # imported before the start: the runs meet in open_study
 start = float(sys.argv.pop(1))
 while time.time() < start:
     pass

@@ -18,7 +18,7 @@ import pytest
 from typer.testing import CliRunner
 
 import neuroadapt
-from neuroadapt.cli import app
+from neuroadapt.faces.cli import app
 
 SRC = str(Path(neuroadapt.__file__).resolve().parents[1])
 
@@ -87,10 +87,10 @@ def test_without_numba_cache_dir_user_code_is_untouched(user_code):
 
 
 def test_warmup_covers_the_shipped_scenarios():
-    from neuroadapt.controllers import PLANTS
+    from neuroadapt.definitions.controllers import PLANTS
     from neuroadapt.errors import ScenarioError
-    from neuroadapt.scenario import PRESETS, preset
-    from neuroadapt.warmup import jobs
+    from neuroadapt.simulation.scenario.presets import PRESETS, preset
+    from neuroadapt.studies.warmup import jobs
 
     labels = {label for label, _ in jobs()}
     for name in PRESETS:

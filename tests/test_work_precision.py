@@ -18,8 +18,8 @@ import time
 import pytest
 from typer.testing import CliRunner
 
-from neuroadapt.bench import work_precision as wp
-from neuroadapt.cli import app
+from neuroadapt.studies.bench import work_precision as wp
+from neuroadapt.faces.cli import app
 
 
 @pytest.fixture(scope="module")
@@ -122,8 +122,8 @@ def test_pid_baseline_rhs_equals_kernel_rhs():
     import numpy as np
 
     from neuroadapt._kernels import loop as _l
-    from neuroadapt.bench import baselines
-    from neuroadapt.simulate import assemble
+    from neuroadapt.studies.bench import baselines
+    from neuroadapt.simulation.simulate import assemble
 
     a = assemble(wp.scenario("pid", 1.0))
     rng = np.random.default_rng(7)

@@ -56,7 +56,7 @@ def main() -> None:
     for kind in kinds:
         path = args.out / f"{kind}.toml"
         path.write_text(tomli_w.dumps(tune_file(spec["common"], kind, spec["controllers"][kind])))
-        cmd = [sys.executable, "-c", "from neuroadapt.cli import main; main()", "tune", str(path),
+        cmd = [sys.executable, "-c", "from neuroadapt.faces.cli import main; main()", "tune", str(path),
                "--out", str(args.out / kind)]
         if args.trials is not None:
             cmd += ["--trials", str(args.trials)]

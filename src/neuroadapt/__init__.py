@@ -16,14 +16,16 @@ Public API, one function per command::
 
 from __future__ import annotations
 
-from . import actuators, controllers, metrics, models
-from .errors import ScenarioError, SimulationDiverged
-from .models import OneLinkMotor, TwoLinkArm
-from .scenario import Scenario, preset, presets
-from .comparison import Comparison, compare
-from .simulate import BatchItem, Result, simulate, simulate_batch
-
 from ._version import __version__
+from .definitions import actuators, controllers, models
+from .definitions.models import OneLinkMotor, TwoLinkArm
+from .errors import ScenarioError, SimulationDiverged
+from .simulation import metrics
+from .simulation.results import Result
+from .simulation.scenario.presets import preset, presets
+from .simulation.scenario.schema import Scenario
+from .simulation.simulate import BatchItem, simulate, simulate_batch
+from .studies.comparison import Comparison, compare
 
 __all__ = [
     "BatchItem", "Comparison", "OneLinkMotor", "Result", "Scenario", "ScenarioError", "SimulationDiverged",
@@ -38,5 +40,5 @@ def __getattr__(name: str):
     if name in ("sweep", "tune"):
         import importlib
 
-        return importlib.import_module(f".{name}", __name__)
+        return importlib.import_module({"sweep": ".studies.sweep", "tune": ".studies.tune"}[name], __name__)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

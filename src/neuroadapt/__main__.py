@@ -1,6 +1,6 @@
 """``python -m neuroadapt``: the command line."""
 
-from neuroadapt.cli import main
+from .faces.cli import main
 
 if __name__ == "__main__":
     main()

@@ -52,7 +52,7 @@ def require(extra: str, what: str) -> None:
 
 def callable_module(name: str, function) -> None:
     """Make the module ``name`` callable as ``function``: ``neuroadapt.sweep(...)`` runs a
-    sweep while ``neuroadapt.sweep.run``, ``neuroadapt.sweep.load`` … stay its functions."""
+    sweep while ``neuroadapt.studies.sweep.run``, ``neuroadapt.studies.sweep.load`` … stay its functions."""
     import sys
     import types
 

@@ -1,0 +1,281 @@
+"""Actuator nonlinearities: the input deadzone (3.1), its inverse (3.2), width
+profiles, and the chain of further elements between the command u and the deadzone.
+
+Every element has a plain function here (numpy, vectorised over samples, or a loop
+over samples for the stateful ones) and a scalar kernel in
+:mod:`neuroadapt._kernels.actuators`, which the compiled loop uses; tests check one
+against the other and both against the definitions.
+
+Chain elements (configured in the scenario's ``[actuator]`` section, applied in the
+order of ``actuator.chain``, each with per-joint parameters — a number is used for
+every joint, a list gives one value per joint):
+
+==================  ===============================================  ==================
+element             law                                              compensator
+==================  ===============================================  ==================
+saturation          sat(u) = max(−u_max, min(u_max, u))              none (not invertible)
+backlash            play operator of width b (state: output v)       backlash_inverse
+backlash_inverse    u = τ ± b/2 by the direction of τ (state)        —
+deadband            y = c for |u − c| ≤ w, y = u outside             none (output jumps)
+delay               y_k = u_{k−m}, m = τ_d / dt steps, 0 before τ_d   none (causal)
+smooth_deadzone     ε ln(1+e^{(u−d⁺)/ε}) − ε ln(1+e^{(d⁻−u)/ε})      (3.2) as for (3.1)
+==================  ===============================================  ==================
+
+``smooth_deadzone`` is the smooth approximation used in analyses, *not* the thesis
+model (3.1); it is an extra element, the deadzone (3.1) stays where it is.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import Field
+
+from .._config import Config
+from .._kernels import actuators as _k
+
+DBAR_PLUS = 0.4
+DBAR_MINUS = -0.18
+
+
+# ---- plain functions ------------------------------------------------------------------
+def deadzone(u, d_plus, d_minus):
+    """τ_in = u − d⁺ (u > d⁺); 0 (d⁻ ≤ u ≤ d⁺); u − d⁻ (u < d⁻)   (3.1)."""
+    u, d_plus, d_minus = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (u, d_plus, d_minus)))
+    return np.where(u > d_plus, u - d_plus, np.where(u < d_minus, u - d_minus, 0.0))
+
+
+def inverse_deadzone(tau, dbar_plus=DBAR_PLUS, dbar_minus=DBAR_MINUS):
+    """u = τ + d̄⁺ (τ > 0); 0 (τ = 0); τ + d̄⁻ (τ < 0)   (3.2), block Inv_DZ."""
+    tau = np.asarray(tau, dtype=float)
+    return np.where(tau > 0, tau + dbar_plus, np.where(tau < 0, tau + dbar_minus, 0.0))
+
+
+def saturation(u, u_max):
+    r"""Symmetric saturation :math:`\operatorname{sat}(u) = \max(-u_{max}, \min(u_{max}, u))`."""
+    u_max = np.asarray(u_max, dtype=float)
+    return np.clip(np.asarray(u, dtype=float), -u_max, u_max)
+
+
+def deadband(u, width, center=0.0):
+    r"""Deadband: :math:`y = c` for :math:`|u - c| \le w`, :math:`y = u` otherwise.
+
+    Distinct from the deadzone (3.1): outside the band the output equals the input
+    (it is not shifted by the width), so it jumps by w at the band's edges.
+    """
+    u = np.asarray(u, dtype=float)
+    c = np.broadcast_to(np.asarray(center, dtype=float), u.shape)
+    return np.where(np.abs(u - c) <= width, c, u)
+
+
+def backlash(u, width, v0=0.0):
+    r"""Backlash (play operator) of width b driven by the samples ``u`` (axis 0).
+
+    .. math:: v_k = \min\bigl(u_k + b/2,\ \max(u_k - b/2,\ v_{k-1})\bigr),\quad v_{-1} = v_0.
+
+    Exact at the samples for an input that is monotone between them (the operator is
+    rate-independent).
+    """
+    u = np.asarray(u, dtype=float)
+    h = 0.5 * np.asarray(width, dtype=float)
+    v = np.empty_like(u)
+    prev = np.broadcast_to(np.asarray(v0, dtype=float), u.shape[1:]).copy()
+    for k in range(u.shape[0]):
+        prev = np.minimum(u[k] + h, np.maximum(u[k] - h, prev))
+        v[k] = prev
+    return v
+
+
+def backlash_inverse(tau, width):
+    r"""Backlash inverse: :math:`u_k = \tau_k + b/2` if :math:`\tau_k > \tau_{k-1}`,
+    :math:`\tau_k - b/2` if :math:`\tau_k < \tau_{k-1}`, else :math:`u_{k-1}`
+    (:math:`u_0 = \tau_0`).
+
+    ``backlash(backlash_inverse(τ, b), b, v0)`` equals τ from the first sample at
+    which τ has moved (either way) on.
+    """
+    tau = np.asarray(tau, dtype=float)
+    h = 0.5 * np.asarray(width, dtype=float)
+    u = np.empty_like(tau)
+    u[0] = tau[0]
+    for k in range(1, tau.shape[0]):
+        u[k] = np.where(tau[k] > tau[k - 1], tau[k] + h, np.where(tau[k] < tau[k - 1], tau[k] - h, u[k - 1]))
+    return u
+
+
+def delay(u, steps):
+    """Input (transport) delay of ``steps`` samples: y_k = u_{k−m}, 0 for k < m."""
+    u = np.asarray(u, dtype=float)
+    y = np.zeros_like(u)
+    if steps == 0:
+        return u.copy()
+    y[steps:] = u[:-steps]
+    return y
+
+
+def smooth_deadzone(u, d_plus, d_minus, epsilon):
+    r"""Smooth deadzone approximation (for analysis; not the thesis model (3.1)).
+
+    .. math:: D_\varepsilon(u) = \varepsilon \ln\bigl(1 + e^{(u - d^+)/\varepsilon}\bigr)
+              - \varepsilon \ln\bigl(1 + e^{(d^- - u)/\varepsilon}\bigr)
+
+    with :math:`|D_\varepsilon(u) - D(u)| \le \varepsilon \ln 2`, approached at the break
+    points; :math:`D_\varepsilon \to D` as :math:`\varepsilon \to 0`.
+    """
+    u = np.asarray(u, dtype=float)
+    return epsilon * (np.logaddexp(0.0, (u - d_plus) / epsilon) - np.logaddexp(0.0, (d_minus - u) / epsilon))
+
+
+def widths(ap: np.ndarray, t, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Deadzone widths d⁺(t), d⁻(t), shape (len(t), n), of a packed actuator array."""
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    dp = np.zeros((t.size, n))
+    dm = np.zeros((t.size, n))
+    for i, ti in enumerate(t):
+        for j in range(n):
+            dp[i, j], dm[i, j] = _k.widths(ap, ti, j, n)
+    return dp, dm
+
+
+# ---- configuration of the chain elements ---------------------------------------------------
+PerJoint = float | list[float]
+ElementName = Literal["saturation", "backlash", "backlash_inverse", "deadband", "delay", "smooth_deadzone"]
+
+
+class Saturation(Config):
+    """Torque limit |u| ≤ u_max per joint (used if ``"saturation"`` is in the chain)."""
+
+    u_max: PerJoint | None = Field(
+        None, description="Limit u_max > 0 [N m], a number or one per joint (default: a chain model's "
+                          "effort limits if its file has them, else 20).")
+
+
+class Backlash(Config):
+    """Backlash (play) of total width b per joint (used if ``"backlash"`` is in the chain)."""
+
+    width: PerJoint = Field(0.05, description="Play width b ≥ 0 [N m], a number or one per joint.")
+    initial: PerJoint = Field(0.0, description="Output v before t = 0 [N m].")
+
+
+class BacklashInverse(Config):
+    """Backlash inverse u = τ ± b/2 (used if ``"backlash_inverse"`` is in the chain)."""
+
+    width: PerJoint = Field(0.05, description="Assumed play width b ≥ 0 [N m].")
+
+
+class Deadband(Config):
+    """Hysteresis-free deadband of half-width w around c (used if ``"deadband"`` is in the chain)."""
+
+    width: PerJoint = Field(0.1, description="Half-width w ≥ 0 [N m].")
+    center: PerJoint = Field(0.0, description="Band centre c [N m].")
+
+
+class Delay(Config):
+    """Input (transport) delay τ_d, a whole number of steps dt (``"delay"`` in the chain)."""
+
+    delay: PerJoint = Field(0.0, description="Delay τ_d ≥ 0 [s], a multiple of simulation.dt, at most "
+                                             "simulation.horizon.")
+
+
+class SmoothDeadzone(Config):
+    """Smooth deadzone approximation D_ε (analysis only; ``"smooth_deadzone"`` in the chain)."""
+
+    d_plus: PerJoint = Field(0.35, description="d⁺ > 0 [N m].")
+    d_minus: PerJoint = Field(-0.14, description="d⁻ < 0 [N m].")
+    epsilon: PerJoint = Field(0.02, description="Smoothing ε > 0 [N m]; error ≤ ε ln 2.")
+
+
+ELEMENTS: dict[str, tuple[int, type[Config], tuple[str, ...]]] = {
+    "saturation": (_k.EL_SATURATION, Saturation, ("u_max",)),
+    "backlash": (_k.EL_BACKLASH, Backlash, ("width", "initial")),
+    "backlash_inverse": (_k.EL_BACKLASH_INVERSE, BacklashInverse, ("width",)),
+    "deadband": (_k.EL_DEADBAND, Deadband, ("width", "center")),
+    "delay": (_k.EL_DELAY, Delay, ("delay",)),
+    "smooth_deadzone": (_k.EL_SMOOTH_DEADZONE, SmoothDeadzone, ("d_plus", "d_minus", "epsilon")),
+}
+STATEFUL = ("backlash", "backlash_inverse", "delay")
+_SIGN = {("saturation", "u_max"): "gt", ("backlash", "width"): "ge", ("backlash_inverse", "width"): "ge",
+         ("deadband", "width"): "ge", ("delay", "delay"): "ge", ("smooth_deadzone", "d_plus"): "gt",
+         ("smooth_deadzone", "d_minus"): "lt", ("smooth_deadzone", "epsilon"): "gt"}
+
+
+def per_joint(value: PerJoint, n: int, path: str) -> np.ndarray:
+    """A number (every joint) or a list of n numbers, as an array of shape (n,)."""
+    a = np.atleast_1d(np.asarray(value, dtype=float))
+    if a.size == 1:
+        return np.full(n, float(a[0]))
+    if a.shape != (n,):
+        raise ValueError(f"{path} = {value} must be a number or a list of {n} entries (one per joint)")
+    return a
+
+
+#: the saturation's limit when neither the scenario nor the model gives one [N m]
+U_MAX = 20.0
+
+
+def element_values(actuator, name: str, n: int, effort_limits=None) -> list[np.ndarray]:
+    """The per-joint parameters of chain element ``name``, each of shape (n,).  An unset
+    saturation limit is the plant's ``effort_limits`` (a chain model's), else :data:`U_MAX`."""
+    cfg = getattr(actuator, name)
+    out = []
+    for f in ELEMENTS[name][2]:
+        v = getattr(cfg, f)
+        if v is None:  # saturation.u_max
+            v = list(effort_limits) if effort_limits is not None else U_MAX
+        out.append(per_joint(v, n, f"actuator.{name}.{f}"))
+    return out
+
+
+def check_chain(actuator, n: int, dt: float, horizon: float, effort_limits=None) -> None:
+    """Validate the chain: known, unique elements; per-joint shapes; signs; delays on the
+    grid and at most the horizon (the delay line holds τ_d / dt + 1 samples per joint)."""
+    chain = list(actuator.chain)
+    dup = sorted({c for c in chain if chain.count(c) > 1})
+    if dup:
+        raise ValueError(f"actuator.chain = {chain} names {', '.join(dup)} more than once "
+                         "(each element at most once)")
+    for name in chain:
+        _, _, fields = ELEMENTS[name]
+        cfg = getattr(actuator, name)
+        for f, a in zip(fields, element_values(actuator, name, n, effort_limits)):
+            path = f"actuator.{name}.{f}"
+            rule = _SIGN.get((name, f))
+            ok = {"gt": a > 0, "ge": a >= 0, "lt": a < 0, None: np.ones(n, bool)}[rule]
+            if not np.all(ok):
+                need = {"gt": "> 0", "ge": ">= 0", "lt": "< 0"}[rule]
+                shown = getattr(cfg, f) if getattr(cfg, f) is not None else f"{a.tolist()} (the model's effort limits)"
+                raise ValueError(f"{path} = {shown} must be {need}")
+            if name == "delay":
+                if np.any(a > horizon):
+                    raise ValueError(f"{path} = {getattr(cfg, f)} s must not exceed simulation.horizon = "
+                                     f"{horizon:g} s")
+                m = np.round(a / dt)
+                if np.any(np.abs(m * dt - a) > 1e-9 * np.maximum(a, dt)):
+                    raise ValueError(f"{path} = {getattr(cfg, f)} s must be a whole number of steps "
+                                     f"simulation.dt = {dt:g} s")
+
+
+def pack_chain(actuator, n: int, dt: float, effort_limits=None) -> tuple[list[float], np.ndarray]:
+    """The chain block of ``ap`` and the chain's initial state (``hs[0] = 0`` included).
+
+    The state at t = 0: backlash outputs at their ``initial`` values, delay buffers 0
+    (nothing was commanded before t = 0), backlash inverse not yet started.
+    """
+    block: list[float] = [float(len(actuator.chain))]
+    init: list[float] = [0.0]
+    for name in actuator.chain:
+        code = ELEMENTS[name][0]
+        vals = element_values(actuator, name, n, effort_limits)
+        if name == "delay":
+            steps = np.round(vals[0] / dt)
+            length = int(steps.max()) + 1
+            params = [*steps, float(length)]
+            state = [0.0] * (n * length)
+        else:
+            params = [x for v in vals for x in v]
+            state = {"backlash": list(vals[1]) if name == "backlash" else [],
+                     "backlash_inverse": [0.0] * (2 * n + 1)}.get(name, [])
+        block += [float(code), float(len(init)), float(len(params)), *params]
+        init += state
+    return block, np.array(init)

@@ -1,0 +1,127 @@
+"""Performance metrics (docs/conventions.md §7), from recorded signals or from the kernel's running sums.
+
+Over the grid t_k = k dt, k = 0 … N, per joint and summed over joints:
+
+* ISE = ∫ e² dt, IAE = ∫ |e| dt, ITAE = ∫ t |e| dt — true integrals, trapezoidal rule;
+* ``raw_ise``, ``raw_iae``, ``raw_itae`` — the thesis's convention: plain sums over the
+  samples, no dt (Table 5.1 looks like these at dt = 1e-4);
+* RMS over the samples (4.29): ``rms_e`` = √(Σ‖e_k‖² / (N+1)), likewise ``rms_r``;
+* effort: ``rms_tau``, ``max_tau`` (the controller's torque τ, the command), ``int_tau2``
+  = ∫‖τ‖² dt, ``tv_u`` = Σ|u_k − u_{k−1}| (chattering of the command);
+* ``rms_tau_in``: RMS of the torque τ_in that reaches the joints (after the actuator
+  chain and the deadzone), √(Σ‖τ_in,k‖² / (N+1));
+* ``sat_fraction`` (only with a saturation element in the chain): per joint, the
+  fraction of the N+1 samples in which the command exceeds the limit, |u_k| > u_max;
+  the total is the largest fraction over the joints;
+* ``rms_est_error`` = √(Σ‖f̂_k − f_k‖² / (N+1)) for controllers that estimate the
+  unknown dynamics f (adaptive, composite, SLNN, MLNN).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._kernels import loop as _l
+
+#: Unit of each metric key; ``raw_*`` are sample sums without dt, ``sat_fraction`` a
+#: fraction of the samples, ``theta_error_final`` mixes the units of θ's entries.
+UNITS = {
+    "ise": "rad² s", "iae": "rad s", "itae": "rad s²", "raw_ise": "rad²", "raw_iae": "rad", "raw_itae": "rad s",
+    "rms_e": "rad", "rms_r": "rad/s", "max_e": "rad", "rms_tau": "N m", "max_tau": "N m", "rms_tau_in": "N m",
+    "sat_fraction": "fraction of time", "int_tau2": "N² m² s", "tv_u": "N m", "rms_est_error": "N m",
+    "theta_error_final": "mixed units",
+}
+
+#: Each metric in words (tables for people; the keys stay the machine names).
+NAMES = {
+    "ise": "ISE", "iae": "IAE", "itae": "ITAE", "raw_ise": "raw ISE (Σe², no dt)", "raw_iae": "raw IAE (Σ|e|, no dt)",
+    "raw_itae": "raw ITAE (Σt|e|, no dt)", "rms_e": "RMS of e", "rms_r": "RMS of r", "max_e": "max |e|",
+    "rms_tau": "RMS of τ (command)", "max_tau": "max |τ| (command)", "rms_tau_in": "RMS of τ_in (at the joints)",
+    "sat_fraction": "saturated", "int_tau2": "∫‖τ‖² dt", "tv_u": "TV(u), chattering",
+    "rms_est_error": "RMS of ‖f̂ − f‖", "theta_error_final": "final ‖θ̂ − θ‖",
+}
+
+
+def heading(key: str) -> str:
+    """A metric as a table header for people, e.g. ``"ISE (rad² s)"``."""
+    return f"{NAMES.get(key, key)} ({UNITS[key]})" if key in UNITS else NAMES.get(key, key)
+
+
+def _trapezoid_weights(t: np.ndarray) -> np.ndarray:
+    w = np.zeros_like(t)
+    if t.size > 1:
+        d = np.diff(t)
+        w[:-1] += 0.5 * d
+        w[1:] += 0.5 * d
+    return w
+
+
+def _finish(per_joint: dict[str, np.ndarray], n_samples: int, has_est: bool, has_sat: bool = False) -> dict:
+    """Per-joint sums → metric dict (totals, per-joint lists, RMS)."""
+    m: dict = {}
+    for key in ("ise", "iae", "itae", "raw_ise", "raw_iae", "raw_itae", "int_tau2", "tv_u"):
+        v = per_joint[key]
+        m[key] = float(v.sum())
+        m[f"{key}_joint"] = v.tolist()
+    for key, src in (("rms_e", "sum_e2"), ("rms_r", "sum_r2"), ("rms_tau", "sum_tau2"),
+                     ("rms_tau_in", "sum_tau_in2")):
+        if src not in per_joint:
+            continue
+        v = per_joint[src]
+        m[key] = float(np.sqrt(v.sum() / n_samples))
+        m[f"{key}_joint"] = np.sqrt(v / n_samples).tolist()
+    for key in ("max_tau", "max_e"):
+        v = per_joint[key]
+        m[key] = float(v.max())
+        m[f"{key}_joint"] = v.tolist()
+    if has_est:
+        v = per_joint["sum_est2"]
+        m["rms_est_error"] = float(np.sqrt(v.sum() / n_samples))
+        m["rms_est_error_joint"] = np.sqrt(v / n_samples).tolist()
+    if has_sat:
+        v = per_joint["sat_steps"] / n_samples
+        m["sat_fraction"] = float(v.max())
+        m["sat_fraction_joint"] = v.tolist()
+    m["n_samples"] = int(n_samples)
+    return m
+
+
+def from_signals(t, e, r, tau, u, f_hat=None, f_true=None, tau_in=None, u_max=None) -> dict:
+    """Metrics of recorded signals (arrays of shape (N+1, n) on the grid ``t``);
+    ``rms_tau_in`` if ``tau_in`` is given, ``sat_fraction`` if the saturation limit
+    ``u_max`` (per joint) is."""
+    t = np.asarray(t, dtype=float)
+    e, r, tau, u = (np.asarray(a, dtype=float).reshape(t.size, -1) for a in (e, r, tau, u))
+    w = _trapezoid_weights(t)[:, None]
+    ae = np.abs(e)
+    pj = {
+        "ise": (w * e * e).sum(0), "iae": (w * ae).sum(0), "itae": (w * t[:, None] * ae).sum(0),
+        "raw_ise": (e * e).sum(0), "raw_iae": ae.sum(0), "raw_itae": (t[:, None] * ae).sum(0),
+        "sum_e2": (e * e).sum(0), "sum_r2": (r * r).sum(0), "sum_tau2": (tau * tau).sum(0),
+        "int_tau2": (w * tau * tau).sum(0), "tv_u": np.abs(np.diff(u, axis=0)).sum(0),
+        "max_tau": np.abs(tau).max(0), "max_e": ae.max(0),
+    }
+    if tau_in is not None:
+        tau_in = np.asarray(tau_in, dtype=float).reshape(t.size, -1)
+        pj["sum_tau_in2"] = (tau_in * tau_in).sum(0)
+    has_sat = u_max is not None
+    if has_sat:
+        pj["sat_steps"] = (np.abs(u) > np.asarray(u_max, dtype=float)).sum(0).astype(float)
+    has_est = f_hat is not None
+    if has_est:
+        d = np.asarray(f_hat, dtype=float).reshape(t.size, -1) - np.asarray(f_true, dtype=float).reshape(t.size, -1)
+        pj["sum_est2"] = (d * d).sum(0)
+    return _finish(pj, t.size, has_est, has_sat)
+
+
+def from_accumulators(acc: np.ndarray, n_samples: int, has_est: bool, has_sat: bool = False) -> dict:
+    """Metrics from the compiled loop's running sums (every integration step)."""
+    pj = {
+        "ise": acc[_l.ISE], "iae": acc[_l.IAE], "itae": acc[_l.ITAE],
+        "raw_ise": acc[_l.RAW_SE], "raw_iae": acc[_l.RAW_AE], "raw_itae": acc[_l.RAW_TAE],
+        "sum_e2": acc[_l.RAW_SE], "sum_r2": acc[_l.SUM_R2], "sum_tau2": acc[_l.SUM_TAU2],
+        "int_tau2": acc[_l.INT_TAU2], "tv_u": acc[_l.TV_U], "max_tau": acc[_l.MAX_TAU],
+        "max_e": acc[_l.MAX_E], "sum_est2": acc[_l.SUM_EST2], "sum_tau_in2": acc[_l.SUM_TAU_IN2],
+        "sat_steps": acc[_l.SAT_STEPS],
+    }
+    return _finish(pj, n_samples, has_est, has_sat)

@@ -1,0 +1,467 @@
+"""Simulation: assemble the closed loop of a scenario and integrate it.
+
+``method = "rk4"``: the compiled fixed-step classical RK4 (the reference integrator,
+one compiled call, no Python in the time loop).  ``method = "solve_ivp"``: scipy's
+adaptive solvers on the very same compiled right-hand side, as an independent check.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._kernels import loop as _l
+from ..definitions.laws import Context
+from ..definitions.laws._extension import loop_for
+from ..definitions.sensors import pack_hardware
+from ..errors import ScenarioError, SimulationDiverged, SolverFailed
+from . import metrics as _metrics
+from .results import Result
+from .scenario.schema import Scenario
+
+
+@dataclass(frozen=True)
+class Assembled:
+    """A scenario packed into the kernel's arrays."""
+
+    plant: int
+    pp: np.ndarray
+    ap: np.ndarray
+    rp: np.ndarray
+    ckind: int
+    cp: np.ndarray
+    x0: np.ndarray
+    n: int
+    states: dict[str, tuple[int, tuple[int, ...]]]
+    info: dict = field(default_factory=dict)
+    sp: np.ndarray | None = None  # sampled-data parameters (neuroadapt.definitions.sensors.pack_hardware)
+    hs: np.ndarray | None = None  # initial hardware state; integrate a copy
+    call: object | None = None  # a law in Python: run by neuroadapt.simulation.python_loop, not the compiled loop
+
+
+
+def assemble(s: Scenario) -> Assembled:
+    """Pack a scenario for the compiled loop (initial state included)."""
+    n = s.plant.n
+    rp = s.reference.pack(n)
+    q_des0 = np.zeros(n)
+    from .._kernels import references as _kr
+
+    _kr.evaluate(rp, 0.0, n, q_des0, np.zeros(n), np.zeros(n))
+    q0 = q_des0 if s.simulation.q0 is None else np.asarray(s.simulation.q0, dtype=float)
+    qd0 = np.zeros(n) if s.simulation.qd0 is None else np.asarray(s.simulation.qd0, dtype=float)
+    packed = s.controller.pack(Context(n, s.plant, s.simulation.seed, q0, qd0))
+    info = dict(packed.info or {})
+    x0 = np.concatenate([q0, qd0, packed.x0])
+    states = {k: (2 * n + off, shape) for k, (off, shape) in packed.states.items()}
+    sp, hs = pack_hardware(s, packed.x0.size)
+    ap = s.actuator.pack(n, s.simulation.horizon, s.simulation.dt, s.plant.effort_limits)
+    return Assembled(s.plant.code, s.plant.pack(), ap, rp,
+                     packed.code, packed.params, x0, n, states, info, sp, hs, packed.call)
+
+
+
+def _theta_error(s: Scenario, a: Assembled, X: np.ndarray) -> np.ndarray | None:
+    """‖θ̂ − θ‖ along the recorded states X (rigid-body part: dz varies in time), or None
+    if the law estimates no parameter vector (:meth:`neuroadapt.definitions.laws.Law.true_parameters`)."""
+    true = s.controller.true_parameters(Context(a.n, s.plant))
+    if true is None:
+        return None
+    name, theta = true
+    out = np.empty(X.shape[0])
+    _l.estimate_error(np.ascontiguousarray(X), a.states[name][0], np.ascontiguousarray(theta, dtype=float), out)
+    return out
+
+
+
+def _state_dict(a: Assembled, X: np.ndarray) -> dict[str, np.ndarray]:
+    out = {}
+    for name, (off, shape) in a.states.items():
+        size = int(np.prod(shape))
+        out[name] = X[:, off:off + size].reshape((X.shape[0],) + shape)
+    return out
+
+
+
+def _diverged(a: Assembled, t: float, x: np.ndarray, bound: float) -> SimulationDiverged:
+    n = a.n
+    state = {"q": x[:n], "qd": x[n:2 * n]}
+    state.update({k: v[0] for k, v in _state_dict(a, x[None, :]).items()})
+    return SimulationDiverged(t, state, bound)
+
+
+
+#: A run is refused if its arrays would take more than this fraction of the memory
+#: available when it starts (:func:`check_memory`).
+MEMORY_FRACTION = 0.5
+
+
+
+def recording_nbytes(s: Scenario, a: Assembled | None = None) -> int:
+    r"""Bytes of the time series :func:`simulate` records for ``s``, before it allocates them.
+
+    With :math:`N_{rec} = \lfloor N / \text{stride} \rfloor + 1` recorded samples
+    (:math:`N` = ``simulation.n_steps``), :math:`n_x` states (joints and controller
+    states), :math:`n` joints and the 12 recorded signals per joint (``q_des`` … ``d_minus``)::
+
+        bytes = 8 · N_rec · (n_x + 12 n + 2)          (rk4: states, signals, t, ‖θ̂ − θ‖)
+        bytes = 8 · N_rec · (2 n_x + 12 n + 2)        (solve_ivp: its solution and our copy)
+
+    Without ``a`` (the scenario not yet assembled, no kernel called) :math:`n_x` is taken
+    as :math:`2n`, the plant's states alone: a lower bound, known at once.
+    """
+    sim = s.simulation
+    n = s.plant.n
+    n_rec = sim.n_steps // sim.stride + 1
+    states = (2 * n if a is None else a.x0.size) * (2 if sim.method == "solve_ivp" else 1)
+    return 8 * n_rec * (states + _l.N_AUX * n + 2)
+
+
+
+def available_memory() -> int:
+    """Bytes of memory available to a new allocation now (psutil: free plus reclaimable)."""
+    import psutil
+
+    return int(psutil.virtual_memory().available)
+
+
+
+def check_memory(nbytes: int, what: str, fix: str) -> None:
+    """Refuse (:class:`~neuroadapt.ScenarioError`) an allocation of ``nbytes`` larger than
+    :data:`MEMORY_FRACTION` of :func:`available_memory`; ``what`` says what needs it and
+    ``fix`` which fields to change."""
+    avail = available_memory()
+    if nbytes <= MEMORY_FRACTION * avail:
+        return
+    gib = 2.0 ** 30
+    raise ScenarioError(f"{what} needs {nbytes / gib:.3g} GiB, more than {MEMORY_FRACTION:.0%} of the memory "
+                        f"available now ({avail / gib:.3g} GiB); {fix}")
+
+
+
+def _check_recording(scenarios: list[tuple[Scenario, Assembled | None]]) -> None:
+    """:func:`check_memory` for the recordings of these runs, all held at once (a run not
+    yet assembled by its lower bound, see :func:`recording_nbytes`)."""
+    nbytes = sum(recording_nbytes(s, a) for s, a in scenarios)
+    s = scenarios[0][0]
+    sim = s.simulation
+    n_rec = sim.n_steps // sim.stride + 1
+    fits = max(2, math.ceil(sim.stride * nbytes / (MEMORY_FRACTION * available_memory())))
+    what = (f"the recording of {'this run' if len(scenarios) == 1 else f'these {len(scenarios)} runs'} "
+            f"({n_rec:,} samples: simulation.horizon = {sim.horizon:g} s / simulation.dt = {sim.dt:g} s"
+            f"{f' / simulation.stride = {sim.stride}' if sim.stride > 1 else ''})")
+    check_memory(nbytes, what, f"shorten simulation.horizon, record every k-th step only with "
+                               f"simulation.stride = k (k ≥ {fits} fits; metrics still use every step), "
+                               "or run it through simulate_batch or a sweep (metrics only, no time series)")
+
+
+
+def check_recordings(scenarios: list[Scenario]) -> None:
+    """Refuse (:class:`~neuroadapt.ScenarioError`) runs whose recordings, all kept in
+    memory together, would not fit (:func:`recording_nbytes`, :func:`check_memory`),
+    before anything is simulated."""
+    _check_recording([(s, None) for s in scenarios])  # at once, before any kernel is loaded
+    _check_recording([(s, assemble(s)) for s in scenarios])
+
+
+
+def saturation_limit(s: Scenario) -> np.ndarray | None:
+    """u_max per joint if the actuator chain saturates, else None (``sat_fraction``)."""
+    if "saturation" not in s.actuator.chain:
+        return None
+    from ..definitions.actuators import element_values
+
+    # an unset limit is the chain model's effort limits, else actuators.U_MAX
+    return element_values(s.actuator, "saturation", s.plant.n, s.plant.effort_limits)[0].copy()
+
+
+
+def _rk4(s: Scenario, a: Assembled):
+    if a.call is not None:  # a law written in Python: its own sample loop around the compiled steps
+        from . import python_loop
+
+        return python_loop.run(s, a, _diverged, saturation_limit(s) is not None)
+    sim = s.simulation
+    N = sim.n_steps
+    n_rec = N // sim.stride + 1
+    rec_x = np.empty((n_rec, a.x0.size))
+    rec_aux = np.empty((_l.N_AUX, n_rec, a.n))  # signal-major: each signal contiguous
+    acc = np.zeros((_l.N_ACC, a.n))
+    status, k, x = loop_for(a.ckind).integrate(a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N,
+                                              sim.stride, sim.divergence_bound, rec_x, rec_aux, acc, a.sp,
+                                              a.hs.copy())
+    if status != _l.OK:
+        raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
+    t = np.arange(n_rec) * (sim.dt * sim.stride)
+    return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, s.controller.estimates is not None,
+                                                         saturation_limit(s) is not None)
+
+
+
+#: solve_ivp may evaluate the right-hand side this many times per fine step dt (at least
+#: 1000 steps' worth); beyond, the adaptive check is 25 times the work of RK4 and stops.
+SOLVE_IVP_EVALUATIONS_PER_STEP = 100
+
+
+
+class _OverBudget(Exception):
+    """Raised inside solve_ivp's right-hand side when the evaluation budget is spent."""
+
+
+
+def _solve_ivp(s: Scenario, a: Assembled):
+    from scipy.integrate import solve_ivp
+
+    sim = s.simulation
+    N = sim.n_steps
+    t_rec = np.arange(N // sim.stride + 1) * (sim.dt * sim.stride)
+    warm = np.zeros(_l.warm_size(a.ckind, a.cp, a.n))
+    bound = sim.divergence_bound
+    rhs_only = loop_for(a.ckind).rhs_only
+
+    reached = [0.0, a.x0, 0]  # the solver's latest time and state, evaluations so far
+    budget = SOLVE_IVP_EVALUATIONS_PER_STEP * max(N, 1000)
+
+    def f(t, x):
+        reached[:] = t, x, reached[2] + 1
+        if reached[2] > budget:
+            raise _OverBudget
+        dx, _ = rhs_only(t, x, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)
+        return dx
+
+    def blowup(t, x):
+        return bound - np.max(np.abs(x)) if np.all(np.isfinite(x)) else -1.0
+
+    blowup.terminal = True
+    try:
+        sol = solve_ivp(f, (0.0, t_rec[-1]), a.x0, method=sim.ivp_method, t_eval=t_rec, rtol=sim.rtol,
+                        atol=sim.atol, max_step=sim.max_step or np.inf, events=blowup)
+    except ValueError as err:  # e.g. Radau / BDF: a Jacobian with inf or NaN entries
+        raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached[:2], bound).state, str(err)) from None
+    except _OverBudget:
+        raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached[:2], bound).state,
+                           f"more than {budget} right-hand-side evaluations ({SOLVE_IVP_EVALUATIONS_PER_STEP} per "
+                           "step simulation.dt; the fixed-step RK4 needs 4)") from None
+    t_done = np.asarray(sol.t, dtype=float)  # a list when no t_eval point was reached
+    y_done = np.asarray(sol.y, dtype=float).reshape(a.x0.size, -1)
+    finite = bool(np.all(np.isfinite(y_done)))
+    if sol.status == 1 or not sol.success or t_done.size != t_rec.size or not finite:
+        t_bad = float(t_done[-1]) if t_done.size else 0.0
+        x_bad = y_done[:, -1] if t_done.size else a.x0
+        if sol.status == 1 and sol.y_events and len(sol.y_events[0]):
+            t_bad, x_bad = float(sol.t_events[0][0]), sol.y_events[0][0]
+        elif finite and sol.status == -1:
+            raise SolverFailed(sim.ivp_method, reached[0], _diverged(a, *reached[:2], bound).state, sol.message)
+        raise _diverged(a, t_bad, x_bad, bound)
+    X = y_done.T.copy()
+    aux = np.empty((_l.N_AUX, t_rec.size, a.n))
+    for i, (ti, xi) in enumerate(zip(t_rec, X)):
+        aux[:, i] = rhs_only(ti, xi, a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, warm)[1][:_l.N_AUX]
+    has_est = s.controller.estimates is not None
+    m = _metrics.from_signals(t_rec, aux[_l.E], aux[_l.R], aux[_l.TAU], aux[_l.U],
+                              aux[_l.F_HAT] if has_est else None, aux[_l.F_TRUE] if has_est else None,
+                              aux[_l.TAU_IN], saturation_limit(s))
+    m["nfev"] = int(sol.nfev)
+    return t_rec, X, aux, m
+
+
+
+def simulate(scenario: Scenario) -> Result:
+    """Simulate one scenario (``neuroadapt run``).
+
+    The first call in a fresh environment compiles the numba kernels (about 50 s per
+    kernel on two cores); they are cached on disk, so later calls and later processes
+    start at once.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        From :func:`neuroadapt.preset`, :meth:`Scenario.from_toml` or
+        :meth:`Scenario.with_overrides`.
+
+    Returns
+    -------
+    Result
+        Arrays with the recorded times as first axis (every ``simulation.stride``-th
+        step), n the number of joints:
+
+        * ``t`` (N+1,) [s]; ``q``, ``qd`` (N+1, n) joint angles [rad] and velocities [rad/s];
+        * ``q_des``, ``qd_des``, ``qdd_des`` the desired path and its derivatives;
+        * ``e`` = q − q_d [rad] (q as measured), ``r`` = ė + α e [rad/s] (the filtered error);
+        * ``tau`` the controller torque, ``u`` the command after the inverse deadzone,
+          ``tau_in`` the torque reaching the joint after the deadzone [N m];
+        * ``f_hat``, ``f_true`` the estimate of the unknown dynamics and its true value
+          [N m] (zero for controllers without one);
+        * ``d_plus``, ``d_minus`` the deadzone widths d⁺(t), d⁻(t) [N m];
+        * ``states`` the controller states by name (``W_hat``, ``V_hat``, ``Phi_hat``,
+          ``theta_hat``, ``theta_error``, …), time first;
+        * ``metrics`` (below), ``info`` (wall time, steps, state size), ``scenario``.
+
+        ``metrics`` keys (totals over joints; ``KEY_joint`` is the per-joint list, same
+        unit; units also in :data:`neuroadapt.simulation.metrics.UNITS`):
+
+        ============== ========= ====================================================
+        key            unit      meaning
+        ============== ========= ====================================================
+        ise            rad² s    ∫ ‖e‖² dt (trapezoidal rule)
+        iae            rad s     ∫ Σ|e_j| dt
+        itae           rad s²    ∫ t Σ|e_j| dt
+        raw_ise        rad²      Σ_k ‖e_k‖², the thesis's sample sum (no dt)
+        raw_iae        rad       Σ_k Σ|e_j,k|
+        raw_itae       rad s     Σ_k t_k Σ|e_j,k|
+        rms_e          rad       √(Σ_k ‖e_k‖² / (N+1)), (4.29)
+        rms_r          rad/s     the same for r
+        max_e          rad       max_k |e_j,k|, largest joint
+        rms_tau        N m       RMS of the controller torque τ
+        max_tau        N m       max_k |τ_j,k|
+        rms_tau_in     N m       RMS of the torque τ_in that reaches the joints
+        sat_fraction   fraction  of the steps with |u| above the limit (a saturation in the chain)
+        int_tau2       N² m² s   ∫ ‖τ‖² dt
+        tv_u           N m       Σ_k |u_k − u_{k−1}|, chattering of the command
+        rms_est_error  N m       RMS of f̂ − f (controllers with an estimate)
+        n_samples      –         N+1, the recorded samples
+        ============== ========= ====================================================
+
+        ``theta_error_final`` (adaptive, composite: ‖θ̂ − θ‖ at T, mixed units) and, for
+        ``state_feedback``, ``gain_K`` and ``closed_loop_poles`` appear where they apply.
+
+    Raises
+    ------
+    SimulationDiverged
+        If a state becomes non-finite or exceeds ``simulation.divergence_bound``; the
+        error carries the time and the state.
+    ScenarioError
+        If the recording would take more than half of the memory available
+        (:func:`recording_nbytes`, :data:`MEMORY_FRACTION`), before it is allocated.
+    """
+    _check_recording([(scenario, None)])  # at once, before any kernel is loaded
+    a = assemble(scenario)
+    _check_recording([(scenario, a)])
+    start = time.perf_counter()
+    run = _rk4 if scenario.simulation.method == "rk4" else _solve_ivp
+    t, X, aux, m = run(scenario, a)
+    wall = time.perf_counter() - start
+    n = a.n
+    states = _state_dict(a, X)
+    err = _theta_error(scenario, a, X)
+    if err is not None:
+        states["theta_error"] = err
+        m["theta_error_final"] = float(err[-1])
+    m.update(a.info)
+    info = {"wall_time_s": wall, "method": scenario.simulation.method, "n_steps": scenario.simulation.n_steps,
+            "n_states": int(a.x0.size), **a.info}
+    return Result(scenario=scenario, t=t, q=X[:, :n], qd=X[:, n:2 * n],
+                  q_des=aux[_l.Q_DES], qd_des=aux[_l.QD_DES], qdd_des=aux[_l.QDD_DES],
+                  e=aux[_l.E], r=aux[_l.R], tau=aux[_l.TAU], u=aux[_l.U],
+                  tau_in=aux[_l.TAU_IN], f_hat=aux[_l.F_HAT], f_true=aux[_l.F_TRUE],
+                  d_plus=aux[_l.D_PLUS], d_minus=aux[_l.D_MINUS],
+                  states=states, metrics=m, info=info)
+
+
+
+@dataclass(frozen=True)
+class BatchItem:
+    """Outcome of one scenario of a batch: metrics, or the divergence time and message."""
+
+    status: str  # "ok" or "diverged"
+    metrics: dict
+    t_diverged: float | None = None
+    message: str | None = None
+
+
+
+def _pad_rows(arrays: list[np.ndarray]) -> np.ndarray:
+    """Stack 1-D arrays of possibly different lengths as zero-padded rows (C order)."""
+    out = np.zeros((len(arrays), max(a.size for a in arrays)))
+    for i, a in enumerate(arrays):
+        out[i, :a.size] = a
+    return out
+
+
+
+def _batch_metrics(s: Scenario, a: Assembled, acc: np.ndarray, x_end: np.ndarray) -> dict:
+    """The metrics of :func:`simulate` from a batch row (same formulas, same order)."""
+    m = _metrics.from_accumulators(acc, s.simulation.n_steps + 1, s.controller.estimates is not None,
+                                   saturation_limit(s) is not None)
+    err = _theta_error(s, a, x_end[None, :])
+    if err is not None:
+        m["theta_error_final"] = float(err[-1])
+    m.update(a.info)
+    return m
+
+
+
+def _run_group(group: list[tuple[Scenario, Assembled]]) -> list[BatchItem]:
+    """One compiled, parallel call for scenarios of one structure."""
+    a0 = group[0][1]
+    B = len(group)
+    widths = sum(max(getattr(a, k).size for _, a in group) for k in ("pp", "ap", "rp", "cp", "sp", "hs"))
+    check_memory(8 * B * (widths + 2 * a0.x0.size + _l.N_ACC * a0.n),
+                 f"a batch of {B} scenarios ({a0.x0.size} states, packed parameters of up to {widths} numbers each)",
+                 "run fewer scenarios at a time (a smaller sweep chunk_size)")
+    X0 = np.ascontiguousarray(np.stack([a.x0 for _, a in group]))
+    dt = np.array([s.simulation.dt for s, _ in group])
+    n_steps = np.array([s.simulation.n_steps for s, _ in group], dtype=np.int64)
+    bound = np.array([s.simulation.divergence_bound for s, _ in group])
+    status = np.zeros(B, dtype=np.int64)
+    k_end = np.zeros(B, dtype=np.int64)
+    X_end = np.zeros_like(X0)
+    ACC = np.zeros((B, _l.N_ACC, a0.n))
+    loop_for(a0.ckind).integrate_batch(a0.plant, _pad_rows([a.pp for _, a in group]), _pad_rows([a.ap for _, a in group]),
+                       _pad_rows([a.rp for _, a in group]), a0.ckind, _pad_rows([a.cp for _, a in group]),
+                       X0, dt, n_steps, bound, status, k_end, X_end, ACC,
+                       _pad_rows([a.sp for _, a in group]), _pad_rows([a.hs for _, a in group]))
+    out = []
+    for b, (s, a) in enumerate(group):
+        if status[b] != _l.OK:
+            err = _diverged(a, int(k_end[b]) * s.simulation.dt, X_end[b], s.simulation.divergence_bound)
+            out.append(BatchItem("diverged", {}, err.t, str(err)))
+        else:
+            out.append(BatchItem("ok", _batch_metrics(s, a, ACC[b], X_end[b])))
+    return out
+
+
+
+def simulate_batch(scenarios: list[Scenario]) -> list[BatchItem]:
+    """Run many scenarios and return their metrics (no time series).
+
+    Scenarios of one structure (plant kind, controller kind, state size) run together
+    in one compiled call that spreads them over all cores (numba ``prange``, see
+    :func:`neuroadapt._kernels.loop.integrate_batch`); mixed lists are grouped, and
+    the items come back in input order.  ``solve_ivp`` scenarios and laws written in Python (``controller.kind = "python"``)
+    run one by one.
+
+    A diverging scenario is reported in its own item; the others are unaffected.
+    A batch records no time series, so its memory does not grow with the horizon; a
+    group whose packed arrays would not fit in memory (:func:`check_memory`) is refused
+    with a :class:`~neuroadapt.ScenarioError` before they are allocated, and so is a
+    ``solve_ivp`` scenario whose recording would not fit (:func:`simulate`).
+    Each item is bit-identical to :func:`simulate` of that scenario alone: every
+    scenario runs through the same compiled :func:`~neuroadapt._kernels.loop.integrate`.
+    """
+    out: list[BatchItem | None] = [None] * len(scenarios)
+    groups: dict[tuple, list[int]] = {}
+    packed: dict[int, tuple[Scenario, Assembled]] = {}
+    for i, s in enumerate(scenarios):
+        if s.simulation.method != "rk4":
+            try:
+                out[i] = BatchItem("ok", simulate(s).metrics)
+            except SimulationDiverged as err:
+                out[i] = BatchItem("diverged", {}, err.t, str(err))
+            continue
+        a = assemble(s)
+        if a.call is not None:  # a law written in Python runs alone (neuroadapt.simulation.python_loop)
+            try:
+                out[i] = BatchItem("ok", simulate(s).metrics)
+            except SimulationDiverged as err:
+                out[i] = BatchItem("diverged", {}, err.t, str(err))
+            continue
+        packed[i] = (s, a)
+        groups.setdefault((a.plant, a.ckind, a.x0.size, a.n), []).append(i)
+    for idx in groups.values():
+        for i, item in zip(idx, _run_group([packed[i] for i in idx])):
+            out[i] = item
+    return out
