@@ -17,7 +17,7 @@ Public API, one function per command::
 from __future__ import annotations
 
 from ._version import __version__
-from .definitions import actuators, controllers, models
+from .definitions import actuators, controllers, laws, models
 from .definitions.models import OneLinkMotor, TwoLinkArm
 from .errors import ScenarioError, SimulationDiverged
 from .simulation import metrics
@@ -29,7 +29,7 @@ from .studies.comparison import Comparison, compare
 
 __all__ = [
     "BatchItem", "Comparison", "OneLinkMotor", "Result", "Scenario", "ScenarioError", "SimulationDiverged",
-    "TwoLinkArm", "actuators", "compare", "controllers", "metrics", "models", "preset", "presets", "simulate",
+    "TwoLinkArm", "actuators", "compare", "controllers", "laws", "metrics", "models", "preset", "presets", "simulate",
     "simulate_batch", "sweep", "tune", "__version__",
 ]
 

@@ -7,9 +7,9 @@ a module with a :class:`Law` subclass decorated with :func:`register` and its ke
 
 from __future__ import annotations
 
-from . import adaptive, composite, computed_torque, mlnn, open_loop, pd_gravity, pid, python, slnn, state_feedback  # noqa: E402,F401  (registration order)
 from ._law import Context, Law, Packed
 from ._registry import get, laws, register, unregister
+from . import pid, state_feedback, adaptive, composite, slnn, mlnn, open_loop, computed_torque, pd_gravity, python  # noqa: E402,F401,I001  (registration order: do not sort)
 
 __all__ = ["Context", "Law", "Packed", "available", "get", "laws", "register", "unregister"]
 

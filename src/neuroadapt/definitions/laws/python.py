@@ -107,7 +107,7 @@ def _import(spec: str) -> Callable:
     return obj
 
 
-_PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_PACKAGE = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # neuroadapt/
 
 
 def user_traceback(err: BaseException) -> str:
