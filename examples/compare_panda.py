@@ -49,9 +49,11 @@ def main(plot: bool = False) -> None:
     if plot:
         import matplotlib.pyplot as plt
 
+        from neuroadapt.faces.plots import style
+
         fig, ax = plt.subplots(figsize=(8, 4))
         for label, res in results.items():
-            ax.semilogy(res.t, res.e_norm, label=label, **na.plots.style(res.scenario.controller.kind,
+            ax.semilogy(res.t, res.e_norm, label=label, **style(res.scenario.controller.kind,
                                                                         getattr(res.scenario.controller, "variant", None)))
         ax.set_xlabel("t [s]")
         ax.set_ylabel("‖e‖ [rad]")
