@@ -49,7 +49,7 @@ def main(plot: bool = False) -> None:
     if plot:
         import matplotlib.pyplot as plt
 
-        from neuroadapt.plots import style
+        from neuroadapt.faces.plots import style
 
         fig, ax = plt.subplots(figsize=(8, 4))
         for label, res in results.items():
