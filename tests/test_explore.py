@@ -187,7 +187,7 @@ def _model(name: str) -> str:
 
 
 def _run_number(driver) -> int:
-    m = re.match(r"run (\d+):", driver.execute_script(f"return {_model('status')}.text") or "")
+    m = re.match(r"run (\d+):", driver.execute_script(f"return {_model('results')}.text") or "")
     return int(m.group(1)) if m else 0
 
 
@@ -202,7 +202,7 @@ def _wait_run(driver, after: int, timeout: float = 120) -> int:
 _MOVE = """
 const [name, value, done] = arguments;
 const byName = (n) => [...Bokeh.documents[0]._all_models.values()].filter(m => m.name === n).at(-1);
-const status = byName('status');
+const status = byName('results');
 const before = status.text;
 const t0 = performance.now();
 const w = byName(name);
@@ -226,7 +226,7 @@ def _move(driver, name: str, value, status: list | None = None) -> float:
     ms, text = driver.execute_async_script(_MOVE, name, value)
     assert ms is not None, f"no redraw after {name} = {value}: status {text!r}"
     if status is not None:
-        status.append(text)
+        status.append(text.split("<div>", 1)[0])  # the status line
     return ms
 
 
@@ -240,25 +240,34 @@ def _text(driver, name: str) -> str:
     return driver.execute_script(f"return {_model(name)}.text")
 
 
+def _metrics(driver) -> str:
+    """The metrics table (in the texts under the plots, after the status line)."""
+    return re.search(r"<table id='metrics-table'.*?</table>", _text(driver, "results"), re.S).group(0)
+
+
+def _downloads(driver) -> str:
+    return re.search(r"<div id='downloads'>.*?</div>", _text(driver, "results"), re.S).group(0)
+
+
 @pytest.mark.slow
 def test_page_loads_without_console_errors(page):
     errors = [e for e in page.get_log("browser") if e.get("level") == "SEVERE"]
     assert errors == []
-    assert "ISE" in _text(page, "metrics") and "raw ISE" in _text(page, "metrics")
+    assert "ISE" in _metrics(page) and "raw ISE" in _metrics(page)
     assert len(_data(page)["t"]) > 100
 
 
 @pytest.mark.slow
 def test_gain_and_deadzone_sliders_change_the_plots_and_the_metrics(page):
-    d0, m0 = _data(page), _text(page, "metrics")
+    d0, m0 = _data(page), _metrics(page)
     _move(page, "slider-mlnn-controller.K", 20.0)
-    d1, m1 = _data(page), _text(page, "metrics")
+    d1, m1 = _data(page), _metrics(page)
     assert not np.allclose(d0["e"], d1["e"]) and m1 != m0
     # a larger gain on r: a smaller tracking error (ISE in the first row)
     ise = [float(re.search(r"ISE ∫‖e‖² dt</td><td>[^<]*</td><td[^>]*>([^<]+)<", m).group(1)) for m in (m0, m1)]
     assert ise[1] < ise[0]
     _move(page, "slider-actuator.deadzone.d_plus", 1.0)  # the deadzone outgrows its inverse (d̄⁺ = 0.4)
-    d2, m2 = _data(page), _text(page, "metrics")
+    d2, m2 = _data(page), _metrics(page)
     assert not np.allclose(d1["tau"], d2["tau"]) and m2 != m1
     assert _text(page, "error-actuator.deadzone.d_plus") == ""
     assert [e for e in page.get_log("browser") if e.get("level") == "SEVERE"] == []
@@ -282,7 +291,7 @@ def test_a_refused_value_shows_the_schema_message_beside_the_control(page):
 def test_the_toml_download_loads_back_to_the_scenario_shown(page, tmp_path):
     _move(page, "slider-mlnn-controller.K", 21.5)
     _move(page, "slider-actuator.deadzone.d_plus", 0.9)
-    links = re.findall(r"href='([^']+\.toml)'", _text(page, "downloads"))
+    links = re.findall(r"href='([^']+\.toml)'", _downloads(page))
     assert links
     text = page.execute_async_script("const done = arguments[arguments.length - 1]; "
                                      "fetch(arguments[0]).then(r => r.text()).then(done)", links[0])
@@ -290,12 +299,12 @@ def test_the_toml_download_loads_back_to_the_scenario_shown(page, tmp_path):
     loaded = Scenario.from_toml(tmp_path / "downloaded.toml")
     import html
 
-    shown = html.unescape(re.search(r"<pre id='scenario-toml'>(.*)</pre>", _text(page, "scenario"), re.S).group(1))
+    shown = html.unescape(re.search(r"<pre id='scenario-toml'>(.*)</pre>", _text(page, "results"), re.S).group(1))
     (tmp_path / "shown.toml").write_text(shown)
     assert loaded == Scenario.from_toml(tmp_path / "shown.toml")
     assert loaded.controller.kind == "mlnn" and loaded.controller.K == 21.5
     assert loaded.actuator.deadzone.d_plus == 0.9
-    parquet = re.findall(r"href='([^']+\.parquet)'", _text(page, "downloads"))
+    parquet = re.findall(r"href='([^']+\.parquet)'", _downloads(page))
     size = page.execute_async_script("const done = arguments[arguments.length - 1]; "
                                      "fetch(arguments[0]).then(r => r.arrayBuffer()).then(b => done(b.byteLength))",
                                      parquet[0])

@@ -6,12 +6,15 @@ widget, and nothing runs.  An accepted change queues a run: one run at a time pe
 in a worker thread; changes made while it runs are coalesced into one next run (the
 newest state), and the plots are redrawn from the newest run only.
 
-What a redraw costs the browser (docs/explore.md): the texts (status, metrics, downloads,
-scenario) are roots of their own, placed by the page's template, so that a new text is
-laid out alone and not with the plots (a Bokeh layout recomputes its whole root when one
-of its children changes); each line is sent reduced to the minimum and maximum of each of
-:data:`BUCKETS` intervals (:func:`minmax_decimate`), in float32, and the five plots share
-one time axis, fixed to the run's span.
+What a redraw costs the browser and the server (docs/explore.md): the texts of a run
+(status line, metrics, downloads, scenario) are one root of their own, placed by the page's
+template, so that a new text is laid out alone and not with the plots (a Bokeh layout
+recomputes its whole root when one of its children changes), and a redraw changes three
+models at most (each law's lines, the texts, the desired path when it changed: each change
+is one message, and each text one re-render in the browser); each line is sent reduced to the
+minimum and maximum of each of :data:`BUCKETS` intervals (:func:`minmax_decimate`), in
+float32; the five plots share one time axis, fixed to the run's span and labelled under the
+bottom plot of each column only; the y ranges, computed by the browser, are not sent back.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import numpy as np
 
 from ...definitions import controllers as ctl
 from ...simulation.metrics import UNITS
-from .session import Explorer, execute, message, plants, weight_norms
+from .session import Explorer, execute, message, plants, weight_norm
 
 #: The pages open now: download token → page (the download handler looks them up).
 PAGES: dict[str, "Page"] = {}
@@ -40,26 +43,26 @@ PLOT_SIZE = (520, 230)
 #: samples (at least one interval per pixel column of a plot); the metrics use every step.
 BUCKETS = PLOT_SIZE[0]
 
-#: The page's layout: every text is a root of its own, so that a new text is laid out
-#: without laying out the plots again.
+#: The page's layout: the texts of a run are a root of their own, so that a new text is
+#: laid out without laying out the plots again.
 TEMPLATE = """{% block contents %}
 <div style="padding: 4px 8px">
 <div>{{ embed(roots.head) }}</div>
 <div style="display: flex; align-items: flex-start; gap: 12px">
 <div>{{ embed(roots.controls) }}</div>
 <div>
-<div>{{ embed(roots.status) }}</div>
 <div>{{ embed(roots.diverged) }}</div>
 <div>{{ embed(roots.plots) }}</div>
-<div><b>metrics</b></div>
-<div>{{ embed(roots.metrics) }}</div>
-<div>{{ embed(roots.downloads) }}</div>
-<div>{{ embed(roots.scenario) }}</div>
+<div>{{ embed(roots.results) }}</div>
 </div>
 </div>
 </div>
 {% endblock %}
 """
+
+#: A run still going after this many milliseconds says so in the status line (a faster
+#: one is drawn without: one message and one re-render fewer).
+RUNNING_AFTER_MS = 250
 
 #: The metrics table: the true integrals, each beside the thesis's sample sum.
 METRIC_ROWS = (("ise", "ISE ∫‖e‖² dt"), ("raw_ise", "raw ISE Σ‖e_k‖² (thesis)"),
@@ -156,11 +159,10 @@ class Page:
         self.joint = 0
         self.sources = {k: ColumnDataSource(_empty(), name=f"source-{k}") for k in ctl.KINDS}
         self.desired = ColumnDataSource({"t_q_des": [], "q_des": []}, name="source-desired")
-        self.status = Div(text="", name="status")
+        # the status line, then the metrics table, the downloads and the scenario: one text
+        self.results = Div(text="", name="results")
+        self.status, self.body = "", ""
         self.diverged = Div(text="", name="diverged", styles={"color": "#b00020"})
-        self.metrics = Div(text="", name="metrics")
-        self.shown = Div(text="", name="scenario")
-        self.downloads = Div(text="", name="downloads")
         with _LOCK:
             PAGES[self.token] = self
         for root in self._layout():
@@ -181,7 +183,7 @@ class Page:
         dt = self.explorer.scenario(self.explorer.selected[0]).simulation.dt
         head = Div(text=f"<h2 style='margin:0'>neuroadapt explore</h2><small>{html.escape(accuracy_text(dt))} "
                         f"{html.escape(DRAWN)}</small>", width=1100, name="head")
-        return [head, self.controls, self.status, self.diverged, plots, self.metrics, self.downloads, self.shown]
+        return [head, self.controls, self.diverged, plots, self.results]
 
     def _note(self, name: str):
         from bokeh.models import Div
@@ -287,11 +289,19 @@ class Page:
                        y_axis_label=f"{name} [{unit}]" if unit else name, x_range=self.x_range,
                        tools="pan,wheel_zoom,box_zoom,reset,save")
             f.toolbar.logo = None
+            # the browser computes the y range from the data: nothing to send back to the server
+            f.y_range.syncable = False
             return f
 
         figs = {"q": fig("q, q_d (dashed)", "rad"), "e": fig("e = q − q_d", "rad"),
                 "tau": fig("τ (controller)", "N m"), "tau_in": fig("τ_in (at the joint)", "N m"),
                 "w": fig("‖weights / estimate‖_F", "")}
+        # the time axis is drawn under the bottom plot of each column (w, τ_in) only: each axis
+        # measures its tick labels at every paint; the others keep its grid lines
+        for key in ("q", "e", "tau"):
+            f = figs[key]
+            f.xgrid.ticker = f.xaxis[0].ticker
+            f.below = []
         self.desired_line = figs["q"].line("t_q_des", "q_des", source=self.desired, color="black", line_dash="dashed",
                                            legend_label="q_d")
         # one legend (in the q plot) names the lines; a law's lines are made when it is first
@@ -365,7 +375,7 @@ class Page:
         self.joint = j
         self.doc.hold("combine")
         try:
-            self._draw()
+            self._show(body=self._draw())
         finally:
             self.doc.unhold()
 
@@ -376,15 +386,24 @@ class Page:
         if not self.busy:
             self._start()
 
+    def _show(self, status: str | None = None, body: str | None = None) -> None:
+        """The status line and the texts under it (sent only if they changed)."""
+        self.status = self.status if status is None else status
+        self.body = self.body if body is None else body
+        self._text(self.results, self.status + self.body)
+
     def _start(self) -> None:
         self.busy, self.pending = True, False
         self.started = time.perf_counter()
-        self.status.text = "<i>running…</i>"
+        started = self.started
+        # the kernel holds the GIL: a status sent now would arrive with the run's plots
+        self.doc.add_timeout_callback(lambda: self.busy and self.started == started and self._show("<i>running…</i>"),
+                                      RUNNING_AFTER_MS)
         try:
             plan = self.explorer.plan()
         except Exception as err:  # the state is validated on every change; a safety net
             self.busy = False
-            self.status.text = html.escape(f"cannot run: {message(err)}")
+            self._show(html.escape(f"cannot run: {message(err)}"))
             return
         fut = self.pool.submit(execute, plan)
         fut.add_done_callback(lambda f: self.doc.add_next_tick_callback(partial(self._done, f)))
@@ -394,7 +413,7 @@ class Page:
         try:
             runs, target = fut.result()
         except Exception as err:  # a bug in a run: shown, and the server goes on
-            self.status.text = html.escape(f"the run failed: {type(err).__name__}: {err}")
+            self._show(html.escape(f"the run failed: {type(err).__name__}: {err}"))
             runs = None
         if self.pending:  # a newer state is waiting: run it, draw only the newest
             self._start()
@@ -405,19 +424,20 @@ class Page:
             self.explorer.effort_target = target
         self.runs = runs
         self.seq += 1
-        self.doc.hold("combine")  # one message to the browser for the whole redraw
+        self.doc.hold("combine")  # each model's changes in one message
         try:
-            self._draw()
+            body = self._draw()
             ms = 1e3 * (time.perf_counter() - self.started)
             sims = ", ".join(f"{ctl.KINDS[k].label} {1e3 * r.seconds:.0f} ms, CPU {1e3 * r.cpu_seconds:.0f} ms"
                              for k, r in runs.items())
-            self.status.text = f"run {self.seq}: {ms:.0f} ms ({html.escape(sims)})"
+            self._show(f"run {self.seq}: {ms:.0f} ms ({html.escape(sims)})", body)
         except Exception as err:  # a bug in drawing: shown, and the page goes on
-            self.status.text = html.escape(f"run {self.seq}: cannot draw: {type(err).__name__}: {err}")
+            self._show(html.escape(f"run {self.seq}: cannot draw: {type(err).__name__}: {err}"))
         finally:
             self.doc.unhold()
 
-    def _draw(self) -> None:
+    def _draw(self) -> str:
+        """Send the runs' lines (of joint :attr:`joint`); the texts under the status line."""
         j = self.joint
         drawn_desired = False
         div = []
@@ -433,13 +453,16 @@ class Page:
                 continue
             r = run.result
             # the norm of the estimate of a law that has one (not a PID's integral of e)
-            norms = weight_norms(r) if ctl.KINDS[k].estimates is not None else {}
-            w = next(iter(norms.values())) if norms else np.full(r.t.size, np.nan)
+            w = weight_norm(r) if ctl.KINDS[k].estimates is not None else None
+            w = np.full(r.t.size, np.nan) if w is None else w
             jj = min(j, r.q.shape[1] - 1)
             src.data = {**_line(r.t, r.q[:, jj], "q"), **_line(r.t, r.e[:, jj], "e"), **_line(r.t, r.tau[:, jj], "tau"),
                         **_line(r.t, r.tau_in[:, jj], "tau_in"), **_line(r.t, w, "w")}
             if not drawn_desired:
-                self.desired.data = _line(r.t, r.q_des[:, jj], "q_des")
+                desired = _line(r.t, r.q_des[:, jj], "q_des")
+                old = self.desired.data
+                if any(len(old[c]) != len(v) or not np.array_equal(old[c], v) for c, v in desired.items()):
+                    self.desired.data = desired  # a new path (or joint, or horizon) only
                 drawn_desired = True
                 span = (float(r.t[0]), float(r.t[-1]))
                 if span != (self.x_range.start, self.x_range.end):  # a new horizon: the new span (and reset to it)
@@ -455,10 +478,6 @@ class Page:
         first = next((r for r in self.runs.values()), None)
         # each text is sent (and laid out again by the browser) only where it changed
         self._text(self.diverged, "<br>".join(html.escape(t) for t in div))
-        self._text(self.metrics, self._metrics_html())
-        self._text(self.shown, ("<details><summary>scenario (TOML) of " + html.escape(ctl.KINDS[first.kind].label)
-                                + "</summary><pre id='scenario-toml'>" + html.escape(first.scenario.to_toml())
-                                + "</pre></details>") if first else "")
         links = []
         for k, r in self.runs.items():
             label = html.escape(ctl.KINDS[k].label)
@@ -466,7 +485,10 @@ class Page:
             if r.ok:
                 links.append(f"<a href='explore-download/{self.token}/{k}.parquet' download='{k}.parquet'>"
                              f"run ({label}).parquet</a>")
-        self._text(self.downloads, "download: " + " · ".join(links))
+        return (self._metrics_html() + "<div id='downloads'>download: " + " · ".join(links) + "</div>"
+                + (("<details><summary>scenario (TOML) of " + html.escape(ctl.KINDS[first.kind].label)
+                    + "</summary><pre id='scenario-toml'>" + html.escape(first.scenario.to_toml())
+                    + "</pre></details>") if first else ""))
 
     def _lines(self, kind: str) -> tuple[list, object]:
         """Law ``kind``'s line in each plot (made once) and its legend item; hiding it in the
@@ -503,7 +525,8 @@ class Page:
             if all(c == "<td>—</td>" for c in cells):
                 continue
             rows.append(f"<tr><td>{html.escape(name)}</td><td>{html.escape(UNITS[key])}</td>{''.join(cells)}</tr>")
-        return ("<table id='metrics-table' style='border-collapse:collapse;font-size:smaller' border='1' cellpadding='3'>"
+        return ("<div><b>metrics</b></div>"
+                "<table id='metrics-table' style='border-collapse:collapse;font-size:smaller' border='1' cellpadding='3'>"
                 f"<tr><th>metric</th><th>unit</th>{head}</tr>{''.join(rows)}</table>")
 
     def _closed(self, _ctx) -> None:

@@ -138,6 +138,7 @@ class Explorer:
                                 "use a sinusoid, constant or quintic path")
         data = scenario.to_dict()
         data.setdefault("simulation", {})["stride"] = 1
+        self._valid: dict[str, Scenario] = {}  # law → its scenario, validated (the state's, until it changes)
         first = data.pop("controller")
         self.n = scenario.plant.n
         self.plant_kind = scenario.plant.kind
@@ -178,10 +179,18 @@ class Explorer:
         return self.laws[kind]
 
     def scenario(self, kind: str, common: dict | None = None, section: dict | None = None) -> Scenario:
-        """The scenario of law ``kind`` (ScenarioError if it is not valid)."""
+        """The scenario of law ``kind`` (ScenarioError if it is not valid); of the state
+        now unless ``common`` or ``section`` replace its parts.  The state's own scenarios
+        are validated once per change (a :class:`Scenario` is frozen)."""
+        own = common is None and section is None
+        if own and kind in self._valid:
+            return self._valid[kind]
         data = copy.deepcopy(common if common is not None else self.common)
         data["controller"] = copy.deepcopy(section if section is not None else self._law_section(kind))
-        return Scenario.from_dict(data)
+        s = Scenario.from_dict(data)
+        if own:
+            self._valid[kind] = s
+        return s
 
     def select(self, kinds: list[str]) -> str | None:
         """Choose the laws shown (at least one); None, or why not."""
@@ -227,22 +236,23 @@ class Explorer:
         try:
             if path.startswith("controller."):
                 targets = [law] if law is not None else list(self.selected)
-                new = {}
+                new, valid = {}, {}
                 for k in targets:
                     sec = copy.deepcopy(self._law_section(k))
                     tmp = {"controller": sec}
                     set_path(tmp, path, value)
-                    self.scenario(k, section=tmp["controller"])
+                    valid[k] = self.scenario(k, section=tmp["controller"])
                     new[k] = tmp["controller"]
                 self.laws.update(new)
+                self._valid.update(valid)
                 return None
             common = copy.deepcopy(self.common)
             set_path(common, path, value)
-            for k in self.selected:
-                self.scenario(k, common=common)
+            valid = {k: self.scenario(k, common=common) for k in self.selected}
         except ScenarioError as err:
             return message(err)
         self.common = common
+        self._valid = valid  # the other laws' scenarios: validated when next asked for
         if path.startswith("plant."):
             s = self.scenario(self.selected[0])
             self.n, self.plant_kind = s.plant.n, s.plant.kind
@@ -386,14 +396,15 @@ def _nice_step(x: float) -> float:
     return 10.0 ** e
 
 
-def weight_norms(result) -> dict[str, np.ndarray]:
-    """Frobenius norm over time of every matrix or vector state of a run (‖Ŵ‖, ‖V̂‖, ‖θ̂‖ …)."""
-    out = {}
+def weight_norm(result) -> np.ndarray | None:
+    r"""The Frobenius norm over time :math:`\|X(t_k)\|_F` of a run's first matrix or vector
+    state (‖Ŵ‖ of the NN laws, ‖θ̂‖ of the adaptive ones), or None if it has none."""
     for name, a in result.states.items():
         a = np.asarray(a)
         if a.ndim >= 2 and name != "theta_error":
-            out[name] = np.sqrt((a.reshape(a.shape[0], -1) ** 2).sum(axis=1))
-    return out
+            a = a.reshape(a.shape[0], -1)
+            return np.sqrt(np.einsum("ij,ij->i", a, a))
+    return None
 
 
-__all__ = ["Control", "Explorer", "PAGE_DT", "Plan", "Run", "execute", "message", "plants", "weight_norms"]
+__all__ = ["Control", "Explorer", "PAGE_DT", "Plan", "Run", "execute", "message", "plants", "weight_norm"]
