@@ -294,11 +294,11 @@ class Page:
             return f
 
         figs = {"q": fig("q, q_d (dashed)", "rad"), "e": fig("e = q − q_d", "rad"),
-                "tau": fig("τ (controller)", "N m"), "tau_in": fig("τ_in (at the joint)", "N m"),
+                "tau": fig("τ (controller), τ_in (at the joint, dashed)", "N m"),
                 "w": fig("‖weights / estimate‖_F", "")}
-        # the time axis is drawn under the bottom plot of each column (w, τ_in) only: each axis
-        # measures its tick labels at every paint; the others keep its grid lines
-        for key in ("q", "e", "tau"):
+        # the time axis is drawn under the bottom row only: each axis measures its tick
+        # labels at every paint; the others keep its grid lines
+        for key in ("q", "e"):
             f = figs[key]
             f.xgrid.ticker = f.xaxis[0].ticker
             f.below = []
@@ -317,7 +317,7 @@ class Page:
         self.joint_select = Select(title="joint", value="1", options=[str(j + 1) for j in range(self.explorer.n)],
                                    name="joint", width=100)
         self.joint_select.on_change("value", lambda attr, old, new: self._joint(int(new) - 1))
-        grid = gridplot([[figs["q"], figs["e"]], [figs["tau"], figs["tau_in"]], [figs["w"], None]],
+        grid = gridplot([[figs["q"], figs["e"]], [figs["tau"], figs["w"]]],
                         toolbar_location="right")
         return [self.joint_select, grid]
 
@@ -470,8 +470,8 @@ class Page:
         shown = list(self.runs)
         if shown != getattr(self, "_shown", None):  # the lines and the legend change with the laws shown only
             self._shown = shown
-            for i, (key, f) in enumerate(self.figs.items()):
-                f.renderers = ([self.desired_line] if key == "q" else []) + [self._lines(k)[0][i] for k in shown]
+            for key, f in self.figs.items():
+                f.renderers = ([self.desired_line] if key == "q" else []) + [r for k in shown for r in self._lines(k)[0][key]]
             legend = self.figs["q"].legend[0]
             legend.items = legend.items[:1] + [self._lines(k)[1] for k in shown]
             legend.visible = True
@@ -490,19 +490,23 @@ class Page:
                     + "</summary><pre id='scenario-toml'>" + html.escape(first.scenario.to_toml())
                     + "</pre></details>") if first else ""))
 
-    def _lines(self, kind: str) -> tuple[list, object]:
-        """Law ``kind``'s line in each plot (made once) and its legend item; hiding it in the
-        legend hides it in every plot."""
+    def _lines(self, kind: str) -> tuple[dict, object]:
+        """Law ``kind``'s lines in each plot (made once; by plot: τ_in dashed beside τ) and
+        its legend item; hiding it in the legend hides it in every plot."""
         from bokeh.models import GlyphRenderer, LegendItem, Line
 
         if kind not in self.lines:
             law = ctl.KINDS[kind]
-            lines = [GlyphRenderer(data_source=self.sources[kind], glyph=Line(x=f"t_{key}", y=key, line_color=law.colour,
-                                                                              line_width=1.6))
-                     for key in self.figs]
-            for other in lines[1:]:
-                lines[0].js_link("visible", other, "visible")
-            self.lines[kind] = (lines, LegendItem(label=law.label, renderers=[lines[0]]))
+
+            def line(key, dash="solid"):
+                return GlyphRenderer(data_source=self.sources[kind], glyph=Line(
+                    x=f"t_{key}", y=key, line_color=law.colour, line_width=1.6, line_dash=dash))
+
+            lines = {"q": [line("q")], "e": [line("e")], "tau": [line("tau"), line("tau_in", "dashed")], "w": [line("w")]}
+            first, *others = [r for rs in lines.values() for r in rs]
+            for other in others:
+                first.js_link("visible", other, "visible")
+            self.lines[kind] = (lines, LegendItem(label=law.label, renderers=[first]))
         return self.lines[kind]
 
     @staticmethod
