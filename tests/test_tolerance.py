@@ -8,7 +8,7 @@ import neuroadapt as na
 from neuroadapt.errors import ScenarioError
 from neuroadapt.simulation import accuracy
 from neuroadapt.simulation.scenario.files import MAX_STEPS
-from neuroadapt.simulation.simulate import simulate, simulate_batch
+from neuroadapt.simulation.simulate import Pilots, simulate, simulate_batch
 
 THESIS_LAWS = [("pid", None), ("adaptive", None), ("composite", None), ("slnn", "thesis"), ("slnn", "corrected"),
                ("mlnn", "thesis"), ("mlnn", "corrected"), ("computed_torque", None), ("pd_gravity", None),
@@ -25,7 +25,7 @@ def _true_error(s, choice):
 
 
 def _check(s, tol):
-    choice = accuracy.choose_step(s.with_overrides({"simulation.tolerance": tol}), simulate)
+    choice = accuracy.choose_step(s.with_overrides({"simulation.tolerance": tol}), Pilots(record=False))
     true = _true_error(s, choice)
     assert true <= tol, (choice, true)
     assert true / 3 <= choice.estimate <= 3 * true, (choice, true)
@@ -61,7 +61,7 @@ def test_run_reports_step_and_estimate_and_is_the_run_at_that_step():
     s = na.preset("thesis-2link", controller="pid", overrides={"simulation.horizon": 1.0})
     st = s.with_overrides({"simulation.tolerance": 1e-5})
     r = simulate(st)
-    choice = accuracy.choose_step(st, simulate)
+    choice = accuracy.choose_step(st, Pilots(record=False))
     assert r.metrics["dt"] == choice.dt and r.metrics["error_estimate"] == choice.estimate
     assert r.scenario.simulation.dt == choice.dt and r.info["tolerance"] == 1e-5
     plain = simulate(s.with_overrides({"simulation.dt": choice.dt}))
@@ -73,7 +73,7 @@ def test_run_reports_step_and_estimate_and_is_the_run_at_that_step():
 def test_sampled_controller_step_divides_the_period():
     s = na.preset("thesis-2link", controller="pid", overrides={
         "simulation.horizon": 1.0, "controller.period": 0.003, "simulation.tolerance": 1e-5})
-    choice = accuracy.choose_step(s, simulate)
+    choice = accuracy.choose_step(s, Pilots(record=False))
     m = 0.003 / choice.dt
     assert abs(m - round(m)) < 1e-9 and round(m) >= 1
 
@@ -104,7 +104,7 @@ def test_unreachable_tolerance_refused_with_smallest_reachable(monkeypatch):
     monkeypatch.setattr(accuracy, "MAX_STEPS", 20_000)
     s = _chattering().with_overrides({"simulation.tolerance": 1e-8})
     with pytest.raises(ScenarioError) as err:
-        accuracy.choose_step(s, simulate)
+        accuracy.choose_step(s, Pilots(record=False))
     msg = str(err.value)
     assert "simulation.tolerance = 1e-08" in msg and "smallest tolerance reachable" in msg, msg
     assert MAX_STEPS == 50_000_000
@@ -112,7 +112,7 @@ def test_unreachable_tolerance_refused_with_smallest_reachable(monkeypatch):
 
 def test_chain_plant_meets_tolerance():
     s = na.preset("panda-track", overrides={"simulation.horizon": 0.2})
-    choice = accuracy.choose_step(s.with_overrides({"simulation.tolerance": 1e-4}), simulate)
+    choice = accuracy.choose_step(s.with_overrides({"simulation.tolerance": 1e-4}), Pilots(record=False))
     assert _true_error(s, choice) <= 1e-4
 
 
@@ -120,7 +120,41 @@ def test_stateful_actuator_elements_step_divides_the_delay():
     s = na.preset("thesis-2link", controller="pid", overrides={
         "simulation.horizon": 0.5, "actuator.chain": ["delay", "backlash", "saturation"],
         "actuator.delay.delay": 0.0015})
-    choice = accuracy.choose_step(s.with_overrides({"simulation.tolerance": 1e-4}), simulate)
+    choice = accuracy.choose_step(s.with_overrides({"simulation.tolerance": 1e-4}), Pilots(record=False))
     m = 0.0015 / choice.dt
     assert abs(m - round(m)) < 1e-9
     assert _true_error(s, choice) <= 1e-4
+
+
+_ARRAYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "e", "r", "tau", "u", "tau_in", "f_hat", "f_true",
+           "d_plus", "d_minus")
+
+
+@pytest.mark.parametrize("recording", [{}, {"simulation.stride": 3}, {"simulation.record_dt": 0.004}])
+def test_tolerance_run_is_its_pilot_bit_for_bit(monkeypatch, recording):
+    # the run delivered is the pilot at the step chosen, recorded as the run records: every step
+    # (1 ms default at these steps), every 3rd step (not a divisor of the comparison grid's 1, 2,
+    # 4 steps: the pilots record every step, the run's samples are every third) or every 4 ms
+    s = na.preset("thesis-2link", controller="adaptive", overrides={"simulation.horizon": 2.0, **recording})
+    st = s.with_overrides({"simulation.tolerance": 1e-4})
+    from neuroadapt.simulation import simulate as sim_module
+
+    runs = []
+    real = sim_module._run
+    monkeypatch.setattr(sim_module, "_run", lambda sc, a, every=None: runs.append(sc.simulation.n_steps)
+                        or real(sc, a, every))
+    r = simulate(st)
+    monkeypatch.setattr(sim_module, "_run", real)
+    dt = r.metrics["dt"]
+    assert sum(runs) == r.info["pilot_steps"] and round(2.0 / dt) in runs  # the pilots only, the run among them
+    plain = simulate(s.with_overrides({"simulation.dt": dt}))
+    assert r.scenario == plain.scenario and r.scenario.simulation.record_every == plain.scenario.simulation.record_every
+    for f in _ARRAYS:
+        a, b = getattr(r, f), getattr(plain, f)
+        assert a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes(), f
+    assert list(r.states) == list(plain.states)
+    assert all(np.array_equal(r.states[k], plain.states[k]) for k in r.states)
+    extra = accuracy.metrics(accuracy.StepChoice(dt, r.metrics["error_estimate"], r.metrics["error_order"]))
+    assert r.metrics == {**plain.metrics, **extra}
+    (item,) = simulate_batch([st])  # the batch's item: the same pilot's metrics
+    assert item.metrics == r.metrics

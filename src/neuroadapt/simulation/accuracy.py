@@ -32,8 +32,9 @@ controller period and every actuator delay), the first one the largest such step
 :data:`START_DT` and at most horizon / :data:`MIN_INTERVALS`.  A pilot that diverges before
 any has finished is discarded and the step halved (too coarse for RK4's stability); one
 that diverges after a coarser one finished is the run's divergence.  The pilots cost
-less than twice the chosen run's steps (a geometric series) and the run itself is
-simulated once more at the chosen step.  A tolerance whose predicted step
+less than twice the chosen run's steps (a geometric series), and the pilot at the step
+chosen is the run (it records what the run records, every ``simulation.record_dt``, and
+is bit-identical to the run at that step): nothing is simulated again.  A tolerance whose predicted step
 :math:`h_k (\mathrm{SAFETY}\,\varepsilon / \hat e(h_k))^{1/q}`, q = max(p, 1), would need more than
 ``MAX_STEPS`` steps is refused, naming the smallest tolerance reachable within them.
 """
@@ -87,7 +88,7 @@ def _steps(s: Scenario, h: Fraction) -> int:
 
 
 def _pilot(s: Scenario, h: Fraction, stride: int, run) -> np.ndarray:
-    return run(s.with_overrides({"simulation.dt": float(h), "simulation.stride": stride})).q
+    return run(s.with_overrides({"simulation.dt": float(h)}), stride)
 
 
 
@@ -118,8 +119,10 @@ def choose_step(s: Scenario, run: Callable) -> StepChoice:
     s : Scenario
         With ``simulation.tolerance`` set (``simulation.dt`` unset).
     run : callable
-        Scenario → Result, :func:`neuroadapt.simulation.simulate.simulate` (passed in: this
-        module sits below it).
+        ``run(s_h, k)``: q of the scenario ``s_h`` (``s`` at a pilot step, its own
+        recording) every ``k`` steps (the comparison grid), by
+        :class:`neuroadapt.simulation.simulate.Pilots` (passed in: this module sits below
+        it), which keeps the pilots: the one at the step chosen is the run.
 
     Returns
     -------
@@ -185,17 +188,6 @@ def choose_step(s: Scenario, run: Callable) -> StepChoice:
                         f"simulation.horizon = {s.simulation.horizon:g} s (differences of the pilot runs: "
                         + ", ".join(f"{d:.2g} rad at dt = {hk:.3g} s" for hk, d in pilots[-3:])
                         + "); ask for a larger tolerance or shorten the horizon")
-
-
-
-def resolve(s: Scenario, run: Callable) -> tuple[Scenario, StepChoice | None]:
-    """``s`` with its step: a scenario with ``simulation.tolerance`` becomes the same scenario
-    at ``simulation.dt`` = :func:`choose_step`'s step (and the choice); any other is returned
-    as it is (and None)."""
-    if s.simulation.tolerance is None:
-        return s, None
-    choice = choose_step(s, run)
-    return s.with_overrides({"simulation.dt": choice.dt}), choice
 
 
 

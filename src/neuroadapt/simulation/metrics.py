@@ -128,9 +128,45 @@ def from_signals(t, e, r, tau, u, f_hat=None, f_true=None, tau_in=None, u_max=No
     return _finish(pj, t.size, has_est, has_sat)
 
 
+#: The accumulator rows of the RMS metrics (in :data:`_RMS` order), then rms_est_error's.
+_RMS_ROWS = np.array([_ACC_ROWS[src] for _, src in _RMS] + [_l.SUM_EST2])
+#: The accumulator rows of the maxima (in :data:`_MAXES` order).
+_MAX_ROWS = np.array([_ACC_ROWS[key] for key in _MAXES])
+
+
 def from_accumulators(acc: np.ndarray, n_samples: int, has_est: bool, has_sat: bool = False) -> dict:
-    """Metrics from the compiled loop's running sums (every integration step)."""
-    return _finish({k: acc[row] for k, row in _ACC_ROWS.items()}, n_samples, has_est, has_sat)
+    """Metrics from the compiled loop's running sums (every integration step).
+
+    :func:`_finish` of the rows ``acc[row]`` in a few whole-array operations: a row's sum
+    over the joints is numpy's sum of that row (``acc.sum(axis=1)``, row by row), the
+    RMS and fractions elementwise, the maxima numpy's of each row; the same operations
+    on the same numbers, hence the same bits, keys and key order.
+    """
+    total = acc.sum(axis=1)
+    joint = acc.tolist()
+    totals = total.tolist()
+    rms_total = np.sqrt(total.take(_RMS_ROWS) / n_samples).tolist()
+    rms_joint = np.sqrt(acc.take(_RMS_ROWS, axis=0) / n_samples).tolist()
+    m: dict = {}
+    for key in _SUMS:
+        row = _ACC_ROWS[key]
+        m[key] = totals[row]
+        m[f"{key}_joint"] = list(joint[row])
+    for i, (key, _) in enumerate(_RMS):
+        m[key] = rms_total[i]
+        m[f"{key}_joint"] = rms_joint[i]
+    for key, value in zip(_MAXES, acc.take(_MAX_ROWS, axis=0).max(axis=1).tolist()):
+        m[key] = value
+        m[f"{key}_joint"] = list(joint[_ACC_ROWS[key]])
+    if has_est:
+        m["rms_est_error"] = rms_total[-1]
+        m["rms_est_error_joint"] = rms_joint[-1]
+    if has_sat:
+        v = acc[_l.SAT_STEPS] / n_samples
+        m["sat_fraction"] = float(v.max())
+        m["sat_fraction_joint"] = v.tolist()
+    m["n_samples"] = int(n_samples)
+    return m
 
 
 def from_accumulators_batch(ACC: np.ndarray, n_samples, has_est, has_sat) -> list[dict]:

@@ -59,15 +59,16 @@ def _short(x) -> str:
     return text if len(text) <= 60 else text[:57] + "..."
 
 
-def run(s, a, diverged, saturates: bool):
+def run(s, a, diverged, saturates: bool, every: int | None = None):
     """Simulate scenario ``s`` (assembled as ``a``, ``a.call`` its :class:`Call`) with the
     RK4 of :func:`neuroadapt.simulation.simulate.simulate`; returns (t, rec_x, rec_aux, metrics, x_T,
     rec_hs) as its compiled path does (x_T: the state at T).  ``diverged(a, t, x, bound)`` builds the SimulationDiverged it
-    raises; ``saturates``: the actuator chain has a saturation limit (for the metrics).
+    raises; ``saturates``: the actuator chain has a saturation limit (for the metrics);
+    ``every``: record every ``every`` steps instead of ``simulation.record_every``.
     Raises UserCodeError for the user's exception or bad return."""
     call: Call = a.call
     sim = s.simulation
-    N, dt, stride, bound = sim.n_steps, sim.dt, sim.record_every, sim.divergence_bound
+    N, dt, stride, bound = sim.n_steps, sim.dt, every or sim.record_every, sim.divergence_bound
     n, nx = a.n, a.x0.size
     n_rec = N // stride + 1
     rec_x = np.empty((n_rec, nx))

@@ -7,6 +7,7 @@ adaptive solvers on the very same compiled right-hand side, as an independent ch
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field
@@ -25,6 +26,7 @@ from . import accuracy
 from . import metrics as _metrics
 from .results import Result
 from .scenario.schema import Scenario
+from .scenario.sections import _model_stamp
 
 
 @dataclass(frozen=True)
@@ -44,12 +46,94 @@ class Assembled:
     sp: np.ndarray | None = None  # sampled-data parameters (neuroadapt.definitions.sensors.pack_hardware)
     hs: np.ndarray | None = None  # initial hardware state; integrate a copy
     call: object | None = None  # a law in Python: run by neuroadapt.simulation.python_loop, not the compiled loop
+    predictor: bool = False  # the actuator chain has the delay predictor (its loop is compiled with it)
 
 
 
 def _same(x, y) -> bool:
     """The same section: one object, or equal field by field."""
     return x is y or x == y
+
+
+
+#: The packings :func:`_packed` keeps for later runs (oldest first).
+_PACKS: dict[tuple, tuple[tuple, object]] = {}
+#: How many packings :func:`_packed` keeps.
+PACKS_KEPT = 64
+
+
+
+def _packed(what: str, sections: tuple, args: tuple, make):
+    """``make()``, or its value from an earlier call for ``what`` with the very same section
+    objects and the same ``args``.
+
+    Scenario sections are frozen (pydantic ``frozen=True``): what is packed from one
+    object is the same on every call, given the hashable ``args`` it also depends on
+    (joints, horizon, step, controller period, a model file's modification stamp).  The
+    kept entries hold their sections, so an id is never that of another object while its
+    entry is kept; the callers copy the arrays they hand out (a run may not change what
+    the next one gets).  A ``make`` that raises keeps nothing.
+    """
+    key = (what, *map(id, sections), *args)
+    hit = _PACKS.get(key)
+    if hit is not None:  # its sections are held, so these ids are still theirs: the same objects
+        return hit[1]
+    value = make()
+    if len(_PACKS) >= PACKS_KEPT:
+        _PACKS.pop(next(iter(_PACKS)))
+    _PACKS[key] = (sections, value)
+    return value
+
+
+
+def _stamp(plant) -> tuple:
+    """What a plant's packing depends on besides its section: a chain's model file
+    (modification time and size, so that an edited file is read again)."""
+    return ("chain", plant.source, _model_stamp(plant.source)) if plant.kind == "chain" else ()
+
+
+
+def _reference(reference, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The packed reference ``rp`` and q_d(0)."""
+    rp = reference.pack(n)
+    return rp, _q_des0(rp, n)
+
+
+
+def _q_des0(rp: np.ndarray, n: int) -> np.ndarray:
+    """q_d(0) of the packed reference ``rp``."""
+    q_des0 = np.zeros(n)
+    _kr.evaluate(rp, 0.0, n, q_des0, np.zeros(n), np.zeros(n))
+    return q_des0
+
+
+
+def _actuator(s: Scenario) -> tuple[np.ndarray, bool]:
+    """The packed actuator ``ap`` and whether its chain has the delay predictor."""
+    from .._kernels.special import has_predictor
+
+    sim = s.simulation
+    ap = s.actuator.pack(s.plant.n, sim.horizon, sim.dt, s.plant.effort_limits, s.controller.period)
+    return ap, has_predictor(ap)
+
+
+
+def _controller(s: Scenario, n: int, q0: np.ndarray, qd0: np.ndarray, stamp: tuple):
+    """The controller packed for this plant, seed and initial state (:meth:`Law.pack`);
+    a law written in Python is packed on every run (its callable may keep state)."""
+    def make():
+        return s.controller.pack(Context(n, s.plant, s.simulation.seed, q0, qd0))
+
+    if s.controller.kind == "python":
+        return make()
+    return _packed("controller", (s.controller, s.plant), (stamp, s.simulation.seed, q0.tobytes(), qd0.tobytes()), make)
+
+
+
+def _true_parameters(s: Scenario, n: int):
+    """:meth:`Law.true_parameters` of the scenario's controller on its plant."""
+    return _packed("true parameters", (s.controller, s.plant), (n, _stamp(s.plant)),
+                   lambda: s.controller.true_parameters(Context(n, s.plant)))
 
 
 
@@ -61,10 +145,14 @@ def assemble(s: Scenario, like: tuple[Scenario, Assembled] | None = None) -> Ass
     packed again: the plant's array (same ``plant``), the reference's (same ``reference``
     too), the actuator's (same ``actuator`` on the same grid: horizon, dt, plant and
     controller period) and the sampled-data parameters and initial hardware state (same
-    ``sensors`` too, and a controller state of the same size).  The controller is packed
-    for every scenario (its initial state may depend on the seed and the initial angles).
-    The shared arrays are read, never written, by the kernels (the hardware state is
-    integrated on a copy).
+    ``sensors`` too, and a controller state of the same size).  The shared arrays are
+    read, never written, by the kernels (the hardware state is integrated on a copy).
+
+    Otherwise what was packed from the same section objects before is copied
+    (:func:`_packed`): the plant, the reference (not a recorded one: its file may change),
+    the actuator, the hardware, and the controller for the same plant, seed and initial
+    state (not a law written in Python).  A scenario is frozen, so its second run packs
+    the same arrays as its first, without the Python work.
 
     A scenario with ``simulation.tolerance`` (no step yet) is packed at its grid step
     (:func:`~neuroadapt.simulation.scenario.schema.step_grid`), to check that it packs;
@@ -78,31 +166,50 @@ def assemble(s: Scenario, like: tuple[Scenario, Assembled] | None = None) -> Ass
     same_plant = p is not None and _same(s.plant, p.plant)
     same_grid = same_plant and _same_grid(s, p)
     same_actuator = same_grid and _same(s.actuator, p.actuator)
+    sim = s.simulation
     n = s.plant.n
-    rp = pa.rp if same_plant and _same(s.reference, p.reference) else s.reference.pack(n)
-    q_des0 = np.zeros(n)
-    _kr.evaluate(rp, 0.0, n, q_des0, np.zeros(n), np.zeros(n))
-    q0 = q_des0 if s.simulation.q0 is None else np.asarray(s.simulation.q0, dtype=float)
-    qd0 = np.zeros(n) if s.simulation.qd0 is None else np.asarray(s.simulation.qd0, dtype=float)
-    packed = s.controller.pack(Context(n, s.plant, s.simulation.seed, q0, qd0))
-    info = dict(packed.info or {})
+    stamp = _stamp(s.plant)
+    if same_plant and _same(s.reference, p.reference):
+        rp = pa.rp
+        q_des0 = _q_des0(rp, n)
+    elif s.reference.kind == "recorded":
+        rp, q_des0 = _reference(s.reference, n)
+    else:
+        rp, q_des0 = (x.copy() for x in _packed("reference", (s.reference,), (n,), lambda: _reference(s.reference, n)))
+    q0 = q_des0.copy() if sim.q0 is None else np.asarray(sim.q0, dtype=float)
+    qd0 = np.zeros(n) if sim.qd0 is None else np.asarray(sim.qd0, dtype=float)
+    packed = _controller(s, n, q0, qd0, stamp)
+    info = copy.deepcopy(packed.info) if packed.info else {}
     x0 = np.concatenate([q0, qd0, packed.x0])
     states = {k: (2 * n + off, shape) for k, (off, shape) in packed.states.items()}
+    nxc = packed.x0.size
     if same_actuator and _same(s.sensors, p.sensors) and x0.size == pa.x0.size:
         sp, hs = pa.sp, pa.hs
     else:
-        sp, hs = pack_hardware(s, packed.x0.size)
-    ap = pa.ap if same_actuator else s.actuator.pack(n, s.simulation.horizon, s.simulation.dt,
-                                                     s.plant.effort_limits, s.controller.period)
-    plant, pp = (pa.plant, pa.pp) if same_plant else (s.plant.code, s.plant.pack())
-    return Assembled(plant, pp, ap, rp, packed.code, packed.params, x0, n, states, info, sp, hs, packed.call)
+        hw = (n, sim.horizon, sim.dt, s.controller.period, nxc)
+        sp, hs = (x.copy() for x in _packed("hardware", (s.actuator, s.sensors), hw, lambda: pack_hardware(s, nxc)))
+    if same_actuator:
+        ap, predictor = pa.ap, pa.predictor
+    else:
+        limits = s.plant.effort_limits
+        ap, predictor = _packed("actuator", (s.actuator,), (n, sim.horizon, sim.dt, s.controller.period, stamp,
+                                                None if limits is None else tuple(np.asarray(limits).tolist())),
+                                lambda: _actuator(s))
+        ap = ap.copy()
+    if same_plant:
+        plant, pp = pa.plant, pa.pp
+    else:
+        plant, pp = _packed("plant", (s.plant,), (stamp,), lambda: (s.plant.code, s.plant.pack()))
+        pp = pp.copy()
+    return Assembled(plant, pp, ap, rp, packed.code, packed.params.copy(), x0, n, states, info, sp, hs, packed.call,
+                     predictor)
 
 
 
 def _theta_error(s: Scenario, a: Assembled, X: np.ndarray) -> np.ndarray | None:
     """‖θ̂ − θ‖ along the recorded states X (rigid-body part: dz varies in time), or None
     if the law estimates no parameter vector (:meth:`neuroadapt.definitions.laws.Law.true_parameters`)."""
-    true = s.controller.true_parameters(Context(a.n, s.plant))
+    true = _true_parameters(s, a.n)
     if true is None:
         return None
     name, theta = true
@@ -115,7 +222,7 @@ def _theta_error(s: Scenario, a: Assembled, X: np.ndarray) -> np.ndarray | None:
 def _state_dict(a: Assembled, X: np.ndarray) -> dict[str, np.ndarray]:
     out = {}
     for name, (off, shape) in a.states.items():
-        size = int(np.prod(shape))
+        size = math.prod(shape)
         out[name] = X[:, off:off + size].reshape((X.shape[0],) + shape)
     return out
 
@@ -124,7 +231,7 @@ def _state_dict(a: Assembled, X: np.ndarray) -> dict[str, np.ndarray]:
 def actuator_estimates(s: Scenario, H: np.ndarray) -> dict[str, np.ndarray]:
     """The actuator compensators' recorded estimates by name (time first), from the
     recorded ``hs[1:1 + R]`` rows ``H`` (:func:`neuroadapt.definitions.actuators.recorded`)."""
-    return {name: H[:, o:o + int(np.prod(shape))].reshape((H.shape[0],) + shape)
+    return {name: H[:, o:o + math.prod(shape)].reshape((H.shape[0],) + shape)
             for name, (o, shape) in recorded(s.actuator, s.plant.n).items()}
 
 
@@ -146,7 +253,7 @@ MEMORY_UNCHECKED = 64 * 2**20
 
 
 
-def recording_nbytes(s: Scenario, a: Assembled | None = None) -> int:
+def recording_nbytes(s: Scenario, a: Assembled | None = None, every: int | None = None) -> int:
     r"""Bytes of the time series :func:`simulate` records for ``s``, before it allocates them.
 
     With :math:`N_{rec} = \lfloor N / m \rfloor + 1` recorded samples
@@ -159,12 +266,13 @@ def recording_nbytes(s: Scenario, a: Assembled | None = None) -> int:
                                                        for the metrics, and our copy)
 
     Without ``a`` (the scenario not yet assembled, no kernel called) :math:`n_x` is taken
-    as :math:`2n`, the plant's states alone: a lower bound, known at once.
+    as :math:`2n`, the plant's states alone: a lower bound, known at once.  ``every``:
+    a recording every ``every`` steps instead of :math:`m` (a tolerance's pilot runs).
     """
     sim = s.simulation
     n = s.plant.n
     ivp = sim.method == "solve_ivp"
-    n_rec = sim.n_steps + 1 if ivp else sim.n_steps // sim.record_every + 1
+    n_rec = sim.n_steps + 1 if ivp else sim.n_steps // (every or sim.record_every) + 1
     states = (2 * n if a is None else a.x0.size) * (2 if ivp else 1)
     return 8 * n_rec * (states + _l.N_AUX * n + 2)
 
@@ -195,13 +303,16 @@ def check_memory(nbytes: int, what: str, fix) -> None:
 
 
 
-def _check_recording(scenarios: list[tuple[Scenario, Assembled | None]]) -> None:
+def _check_recording(scenarios: list[tuple[Scenario, Assembled | None]], every: int | None = None) -> None:
     """:func:`check_memory` for the recordings of these runs, all held at once (a run not
-    yet assembled by its lower bound, see :func:`recording_nbytes`)."""
-    nbytes = sum(recording_nbytes(s, a) for s, a in scenarios)
+    yet assembled by its lower bound, see :func:`recording_nbytes`); ``every``: recorded
+    every ``every`` steps instead of ``simulation.record_every``."""
+    nbytes = sum(recording_nbytes(s, a, every) for s, a in scenarios)
+    if nbytes <= MEMORY_UNCHECKED:  # not checked (check_memory): no message to write
+        return
     s = scenarios[0][0]
     sim = s.simulation
-    every = sim.record_every
+    every = every or sim.record_every
     if sim.method == "solve_ivp":  # its solution on every step dt, whatever it records
         what = (f"the solution of {'this run' if len(scenarios) == 1 else f'these {len(scenarios)} runs'} "
                 f"({sim.n_steps + 1:,} samples: simulation.horizon = {sim.horizon:g} s / simulation.dt = "
@@ -250,29 +361,31 @@ def _sampled(a: Assembled) -> bool:
 
 def _predictor(a: Assembled) -> bool:
     """Whether the actuator has the delay predictor (only then is its loop compiled with it)."""
-    from .._kernels.special import has_predictor
-
-    return has_predictor(a.ap)
+    return a.predictor
 
 
-def _rk4(s: Scenario, a: Assembled):
+def _rk4(s: Scenario, a: Assembled, every: int | None = None):
+    """The compiled RK4 run of ``s``: (t, recorded states, recorded signals, metrics, state
+    at T, recorded compensator estimates), recorded every ``every`` steps (default
+    ``simulation.record_every``)."""
+    sim = s.simulation
+    every = every or sim.record_every
     if a.call is not None:  # a law written in Python: its own sample loop around the compiled steps
         from . import python_loop
 
-        return python_loop.run(s, a, _diverged, saturation_limit(s) is not None)
-    sim = s.simulation
+        return python_loop.run(s, a, _diverged, saturation_limit(s) is not None, every)
     N = sim.n_steps
-    n_rec = N // sim.record_every + 1
+    n_rec = N // every + 1
     rec_x = np.empty((n_rec, a.x0.size))
     rec_aux = np.empty((_l.N_AUX, n_rec, a.n))  # signal-major: each signal contiguous
     rec_hs = np.empty((n_rec, recorded_size(s.actuator, a.n)))
     acc = np.zeros((_l.N_ACC, a.n))
-    status, k, x = loop_for(a.ckind, a.plant, _sampled(a), _predictor(a)).integrate(
-        a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N, sim.record_every, sim.divergence_bound,
+    status, k, x = loop_for(a.ckind, a.plant, _sampled(a), a.predictor).integrate(
+        a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N, every, sim.divergence_bound,
         rec_x, rec_aux, acc, a.sp, a.hs.copy(), rec_hs)
     if status != _l.OK:
         raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
-    t = np.arange(n_rec) * (sim.dt * sim.record_every)
+    t = np.arange(n_rec) * (sim.dt * every)
     return t, rec_x, rec_aux, _metrics.from_accumulators(acc, N + 1, s.controller.estimates is not None,
                                                          saturation_limit(s) is not None), x, rec_hs
 
@@ -428,35 +541,101 @@ def simulate(scenario: Scenario) -> Result:
         If the recording would take more than half of the memory available
         (:func:`recording_nbytes`, :data:`MEMORY_FRACTION`), before it is allocated.
     """
-    asked = scenario
-    scenario, choice = accuracy.resolve(scenario, simulate)  # simulation.tolerance: the step that meets it
+    if scenario.simulation.tolerance is not None:  # the pilot at the step chosen is the run
+        pilots = Pilots(record=True)
+        choice = accuracy.choose_step(scenario, pilots)
+        return _result(*pilots.at(choice.dt), choice, scenario.simulation.tolerance)
     _check_recording([(scenario, None)])  # at once, before any kernel is loaded
     a = assemble(scenario)
     _check_recording([(scenario, a)])
+    return _result(scenario, a, _run(scenario, a))
+
+
+
+def _run(s: Scenario, a: Assembled, every: int | None = None) -> tuple:
+    """The run of ``s`` (:func:`_rk4` or :func:`_solve_ivp`), its wall time and the steps
+    between its recorded samples."""
     start = time.perf_counter()
-    run = _rk4 if scenario.simulation.method == "rk4" else _solve_ivp
-    t, X, aux, m, x_end, H = run(scenario, a)
-    wall = time.perf_counter() - start
+    if s.simulation.method == "rk4":
+        out = _rk4(s, a, every)
+    else:
+        out = _solve_ivp(s, a)
+    return (*out, time.perf_counter() - start, every or s.simulation.record_every)
+
+
+
+def _run_metrics(s: Scenario, a: Assembled, m: dict, x_end: np.ndarray) -> dict:
+    """The metrics ``m`` of a run with ``theta_error_final`` (‖θ̂ − θ‖ at T, whatever is
+    recorded: the last recorded sample may be before T) and the law's facts added."""
+    true = _true_parameters(s, a.n)
+    if true is not None:
+        m["theta_error_final"] = float(_theta_error(s, a, x_end[None, :])[-1])
+    m.update(a.info)
+    return m
+
+
+
+def _result(s: Scenario, a: Assembled, run: tuple, choice: accuracy.StepChoice | None = None,
+            tolerance: float | None = None) -> Result:
+    """The :class:`Result` of :func:`_run`'s ``run`` of ``s``; a run recorded more often
+    than ``simulation.record_every`` (a tolerance's pilot) gives the samples of the run at
+    that interval (the same steps, hence the same bits)."""
+    t, X, aux, m, x_end, H, wall, every = run
+    sim = s.simulation
+    if every != sim.record_every:
+        r = sim.record_every // every
+        X, H, aux = X[::r].copy(), H[::r].copy(), np.ascontiguousarray(aux[:, ::r])
+        t = np.arange(X.shape[0]) * (sim.dt * sim.record_every)
     n = a.n
     states = _state_dict(a, X)
-    states.update(actuator_estimates(scenario, H))
-    err = _theta_error(scenario, a, X)
+    states.update(actuator_estimates(s, H))
+    err = _theta_error(s, a, X)
     if err is not None:
         states["theta_error"] = err
-        # at T, whatever is recorded (the last recorded sample may be before T)
-        m["theta_error_final"] = float(_theta_error(scenario, a, x_end[None, :])[-1])
-    m.update(a.info)
+    m = _run_metrics(s, a, m, x_end)
     m.update(accuracy.metrics(choice))
-    info = {"wall_time_s": wall, "method": scenario.simulation.method, "n_steps": scenario.simulation.n_steps,
-            "n_states": int(a.x0.size), **a.info}
+    info = {"wall_time_s": wall, "method": sim.method, "n_steps": sim.n_steps, "n_states": int(a.x0.size), **a.info}
     if choice is not None:
-        info.update(tolerance=asked.simulation.tolerance, pilot_steps=choice.pilot_steps)
-    return Result(scenario=scenario, t=t, q=X[:, :n], qd=X[:, n:2 * n],
+        info.update(tolerance=tolerance, pilot_steps=choice.pilot_steps)
+    return Result(scenario=s, t=t, q=X[:, :n], qd=X[:, n:2 * n],
                   q_des=aux[_l.Q_DES], qd_des=aux[_l.QD_DES], qdd_des=aux[_l.QDD_DES],
                   e=aux[_l.E], r=aux[_l.R], tau=aux[_l.TAU], u=aux[_l.U],
                   tau_in=aux[_l.TAU_IN], f_hat=aux[_l.F_HAT], f_true=aux[_l.F_TRUE],
                   d_plus=aux[_l.D_PLUS], d_minus=aux[_l.D_MINUS],
                   states=states, metrics=m, info=info)
+
+
+
+class Pilots:
+    """The pilot runs of a tolerance: the ``run`` of :func:`~neuroadapt.simulation.accuracy.choose_step`,
+    which keeps the last two (the step chosen is one of them) to deliver as the run.
+
+    ``pilots(s, k)`` runs ``s`` (the scenario at a pilot step) and returns q every ``k``
+    steps (the comparison grid).  ``record``: the run is recorded as ``s`` records it
+    (``simulation.record_every`` m), so a pilot records every gcd(m, k) steps, which holds
+    both (:func:`simulate` delivers the m-th samples); without, every k steps (a batch
+    delivers the metrics only).  Every pilot runs and is checked as :func:`simulate` runs
+    ``s``: the same compiled call on the same arrays, hence the same bits.
+    """
+
+    def __init__(self, record: bool):
+        self.record = record
+        self.kept: dict[float, tuple[Scenario, Assembled, tuple]] = {}
+
+    def __call__(self, s: Scenario, k: int) -> np.ndarray:
+        every = math.gcd(s.simulation.record_every, k) if self.record else k
+        _check_recording([(s, None)], every)
+        a = assemble(s)
+        _check_recording([(s, a)], every)
+        run = _run(s, a, every)
+        self.kept[s.simulation.dt] = (s, a, run)
+        if len(self.kept) > 2:
+            del self.kept[next(iter(self.kept))]
+        return run[1][::k // every, :a.n]
+
+    def at(self, dt: float) -> tuple[Scenario, Assembled, tuple]:
+        """The kept pilot at step ``dt``: its scenario, packing and :func:`_run` output."""
+        return self.kept[dt]
 
 
 
@@ -496,7 +675,7 @@ def _theta_errors(group: list[tuple[Scenario, Assembled]], X_end: np.ndarray) ->
     b = 0
     while b < len(group):
         s, a = group[b]
-        true = s.controller.true_parameters(Context(a.n, s.plant))
+        true = _true_parameters(s, a.n)
         e = b + 1
         # the plant's packed array is shared by the runs of one plant (assemble)
         while e < len(group) and group[e][1].pp is a.pp and _same(group[e][0].controller, s.controller):
@@ -616,8 +795,9 @@ def simulate_batch(scenarios: list[Scenario], timings: dict | None = None) -> li
     scenario runs through the same compiled :func:`~neuroadapt._kernels.loop.integrate`.
 
     ``timings``: a dict that receives where the wall time went, in seconds
-    (:data:`BATCH_TIMINGS`): ``step_s`` choosing the steps of ``simulation.tolerance``
-    (its pilot runs, :mod:`neuroadapt.simulation.accuracy`), ``alone_s`` the scenarios
+    (:data:`BATCH_TIMINGS`): ``step_s`` the scenarios with ``simulation.tolerance`` (their
+    pilot runs, :mod:`neuroadapt.simulation.accuracy`; the pilot at the step chosen is the
+    item, not run again), ``alone_s`` the scenarios
     run one by one, ``pack_s`` packing the scenarios and the batch's arrays,
     ``kernel_s`` the compiled calls, ``results_s`` building the items.
     """
@@ -626,17 +806,12 @@ def simulate_batch(scenarios: list[Scenario], timings: dict | None = None) -> li
     groups: dict[tuple, list[int]] = {}
     packed: dict[int, tuple[Scenario, Assembled]] = {}
     prev = None  # the previous scenario and its packing (assemble reuses what they share)
-    choices = {}
     for i, s in enumerate(scenarios):
-        t0 = time.perf_counter()
-        try:  # simulation.tolerance: the step that meets it (neuroadapt.simulation.accuracy)
-            s, choices[i] = accuracy.resolve(s, simulate)
-        except SimulationDiverged as err:
-            out[i] = BatchItem("diverged", {}, err.t, str(err))
+        t1 = time.perf_counter()
+        if s.simulation.tolerance is not None:  # the pilot at the step chosen is the run's item
+            out[i] = _tolerance_item(s)
+            clock["step_s"] += time.perf_counter() - t1
             continue
-        finally:
-            t1 = time.perf_counter()
-            clock["step_s"] += t1 - t0
         if s.simulation.method != "rk4":
             out[i] = _alone(s)
             clock["alone_s"] += time.perf_counter() - t1
@@ -653,12 +828,24 @@ def simulate_batch(scenarios: list[Scenario], timings: dict | None = None) -> li
     for idx in groups.values():
         for i, item in zip(idx, _run_group([packed[i] for i in idx], clock)):
             out[i] = item
-    for i, choice in choices.items():
-        if choice is not None and out[i].status == "ok":
-            out[i].metrics.update(accuracy.metrics(choice))
     if timings is not None:
         timings.update(clock)
     return out
+
+
+def _tolerance_item(s: Scenario) -> BatchItem:
+    """The batch item of a scenario with ``simulation.tolerance``: the metrics of its pilot
+    at the step chosen (:class:`Pilots`, recording only the comparison grid), as
+    :func:`simulate` reports them."""
+    pilots = Pilots(record=False)
+    try:
+        choice = accuracy.choose_step(s, pilots)
+    except SimulationDiverged as err:
+        return BatchItem("diverged", {}, err.t, str(err))
+    p, a, run = pilots.at(choice.dt)
+    m = _run_metrics(p, a, run[3], run[4])
+    m.update(accuracy.metrics(choice))
+    return BatchItem("ok", m)
 
 
 def _alone(s: Scenario) -> BatchItem:

@@ -229,9 +229,26 @@ class Scenario(Config):
         return Scenario.from_dict(data)
 
     def with_overrides(self, overrides: dict[str, Any] | None) -> "Scenario":
-        """A new scenario with fields replaced by dotted path: ``{"simulation.dt": 1e-3}``."""
+        """A new scenario with fields replaced by dotted path: ``{"simulation.dt": 1e-3}``.
+
+        Overrides of ``simulation`` fields only rebuild that section (from its plain data,
+        as every override does) and validate the scenario with the other sections as they
+        are: they are frozen and their own data are unchanged, and the scenario's checks
+        across sections all run again.  The same scenario as through the plain data, in a
+        tenth of the time (a tolerance's pilot runs and sweeps over the step take this path).
+        """
         if not overrides:
             return self
+        if all(p.startswith("simulation.") and p.count(".") == 1 for p in overrides):
+            sim = {"simulation": self.simulation.model_dump(mode="json", exclude_none=True, by_alias=True)}
+            for path, value in overrides.items():
+                set_path(sim, path, value)
+            data = {k: getattr(self, k) for k in type(self).model_fields}
+            data["simulation"] = sim["simulation"]
+            try:
+                return Scenario.model_validate(data)
+            except ValidationError as err:
+                raise ScenarioError.from_validation(err, model=Scenario) from None
         data = self.to_dict()
         for path, value in overrides.items():
             set_path(data, path, value)

@@ -588,7 +588,7 @@ class Simulation(Config):
     def n_steps(self) -> int:
         if self.dt is None:
             raise ScenarioError("simulation.tolerance: the step is chosen when the run starts "
-                                "(neuroadapt.simulation.accuracy.resolve), there is no step count before")
+                                "(neuroadapt.simulation.accuracy.choose_step), there is no step count before")
         return round(self.horizon / self.dt)
 
     @property
