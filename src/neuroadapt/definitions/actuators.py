@@ -422,6 +422,8 @@ _SIGN = {("saturation", "u_max"): "gt", ("backlash", "width"): "ge", ("backlash_
 
 def per_joint(value: PerJoint, n: int, path: str) -> np.ndarray:
     """A number (every joint) or a list of n numbers, as an array of shape (n,)."""
+    if type(value) is float:  # the common case, without numpy's conversions
+        return np.array([value] * n)
     a = np.atleast_1d(np.asarray(value, dtype=float))
     if a.size == 1:
         return np.full(n, float(a[0]))
