@@ -130,11 +130,13 @@ _ARRAYS = ("t", "q", "qd", "q_des", "qd_des", "qdd_des", "e", "r", "tau", "u", "
            "d_plus", "d_minus")
 
 
-@pytest.mark.parametrize("recording", [{}, {"simulation.stride": 3}, {"simulation.record_dt": 0.004}])
+@pytest.mark.parametrize("recording", [{}, {"simulation.stride": 3}, {"simulation.record_dt": 0.004},
+                                       {"simulation.stride": 7}])
 def test_tolerance_run_is_its_pilot_bit_for_bit(monkeypatch, recording):
     # the run delivered is the pilot at the step chosen, recorded as the run records: every step
     # (1 ms default at these steps), every 3rd step (not a divisor of the comparison grid's 1, 2,
-    # 4 steps: the pilots record every step, the run's samples are every third) or every 4 ms
+    # 4 steps: the pilots record every step, the run's samples are every third) or every 4 ms;
+    # every 7th step would take 7 times the run's samples: run again at the step chosen
     s = na.preset("thesis-2link", controller="adaptive", overrides={"simulation.horizon": 2.0, **recording})
     st = s.with_overrides({"simulation.tolerance": 1e-4})
     from neuroadapt.simulation import simulate as sim_module
@@ -146,7 +148,8 @@ def test_tolerance_run_is_its_pilot_bit_for_bit(monkeypatch, recording):
     r = simulate(st)
     monkeypatch.setattr(sim_module, "_run", real)
     dt = r.metrics["dt"]
-    assert sum(runs) == r.info["pilot_steps"] and round(2.0 / dt) in runs  # the pilots only, the run among them
+    again = round(2.0 / dt) if recording.get("simulation.stride") == 7 else 0
+    assert sum(runs) == r.info["pilot_steps"] + again and round(2.0 / dt) in runs  # the run is a pilot
     plain = simulate(s.with_overrides({"simulation.dt": dt}))
     assert r.scenario == plain.scenario and r.scenario.simulation.record_every == plain.scenario.simulation.record_every
     for f in _ARRAYS:

@@ -34,7 +34,9 @@ any has finished is discarded and the step halved (too coarse for RK4's stabilit
 that diverges after a coarser one finished is the run's divergence.  The pilots cost
 less than twice the chosen run's steps (a geometric series), and the pilot at the step
 chosen is the run (it records what the run records, every ``simulation.record_dt``, and
-is bit-identical to the run at that step): nothing is simulated again.  A tolerance whose predicted step
+is bit-identical to the run at that step): nothing is simulated again, unless recording
+both the run's samples and the comparison grid would take more than three times the run's
+own (:class:`neuroadapt.simulation.simulate.Pilots`).  A tolerance whose predicted step
 :math:`h_k (\mathrm{SAFETY}\,\varepsilon / \hat e(h_k))^{1/q}`, q = max(p, 1), would need more than
 ``MAX_STEPS`` steps is refused, naming the smallest tolerance reachable within them.
 """

@@ -79,8 +79,8 @@ def _packed(what: str, sections: tuple, args: tuple, make):
     if hit is not None:  # its sections are held, so these ids are still theirs: the same objects
         return hit[1]
     value = make()
-    if len(_PACKS) >= PACKS_KEPT:
-        _PACKS.pop(next(iter(_PACKS)))
+    for old in list(_PACKS)[:len(_PACKS) - PACKS_KEPT + 1]:  # the oldest beyond PACKS_KEPT
+        _PACKS.pop(old, None)
     _PACKS[key] = (sections, value)
     return value
 
@@ -544,7 +544,13 @@ def simulate(scenario: Scenario) -> Result:
     if scenario.simulation.tolerance is not None:  # the pilot at the step chosen is the run
         pilots = Pilots(record=True)
         choice = accuracy.choose_step(scenario, pilots)
-        return _result(*pilots.at(choice.dt), choice, scenario.simulation.tolerance)
+        s, a, run = pilots.at(choice.dt)
+        if run is None:  # that pilot recorded the comparison grid only: the run at its step
+            _check_recording([(s, None)])
+            a = assemble(s)
+            _check_recording([(s, a)])
+            run = _run(s, a)
+        return _result(s, a, run, choice, scenario.simulation.tolerance)
     _check_recording([(scenario, None)])  # at once, before any kernel is loaded
     a = assemble(scenario)
     _check_recording([(scenario, a)])
@@ -606,14 +612,23 @@ def _result(s: Scenario, a: Assembled, run: tuple, choice: accuracy.StepChoice |
 
 
 
+#: A pilot records what the run would (to be delivered as the run) unless that takes more
+#: than this many times the run's own samples (:class:`Pilots`).
+PILOT_RECORDING = 3
+
+
+
 class Pilots:
     """The pilot runs of a tolerance: the ``run`` of :func:`~neuroadapt.simulation.accuracy.choose_step`,
     which keeps the last two (the step chosen is one of them) to deliver as the run.
 
     ``pilots(s, k)`` runs ``s`` (the scenario at a pilot step) and returns q every ``k``
     steps (the comparison grid).  ``record``: the run is recorded as ``s`` records it
-    (``simulation.record_every`` m), so a pilot records every gcd(m, k) steps, which holds
-    both (:func:`simulate` delivers the m-th samples); without, every k steps (a batch
+    (``simulation.record_every`` m), so a pilot records every g = gcd(m, k) steps, which
+    holds both (:func:`simulate` delivers the m-th samples); where that is more than
+    :data:`PILOT_RECORDING` times the run's own samples (m / g > 3, e.g. 1 ms at steps of
+    7.8e-5 s: m = 13, k = 128) the pilot records the comparison grid only and the run is
+    simulated at that step if it is chosen.  Without ``record``, every k steps (a batch
     delivers the metrics only).  Every pilot runs and is checked as :func:`simulate` runs
     ``s``: the same compiled call on the same arrays, hence the same bits.
     """
@@ -623,18 +638,22 @@ class Pilots:
         self.kept: dict[float, tuple[Scenario, Assembled, tuple]] = {}
 
     def __call__(self, s: Scenario, k: int) -> np.ndarray:
-        every = math.gcd(s.simulation.record_every, k) if self.record else k
+        m = s.simulation.record_every
+        every = math.gcd(m, k) if self.record else k
+        deliver = m // every <= PILOT_RECORDING or not self.record
+        every = every if deliver else k
         _check_recording([(s, None)], every)
         a = assemble(s)
         _check_recording([(s, a)], every)
         run = _run(s, a, every)
-        self.kept[s.simulation.dt] = (s, a, run)
+        self.kept[s.simulation.dt] = (s, a, run if deliver else None)
         if len(self.kept) > 2:
             del self.kept[next(iter(self.kept))]
         return run[1][::k // every, :a.n]
 
-    def at(self, dt: float) -> tuple[Scenario, Assembled, tuple]:
-        """The kept pilot at step ``dt``: its scenario, packing and :func:`_run` output."""
+    def at(self, dt: float) -> tuple[Scenario, Assembled, tuple | None]:
+        """The kept pilot at step ``dt``: its scenario, packing and :func:`_run` output (None
+        if it recorded the comparison grid only)."""
         return self.kept[dt]
 
 
