@@ -28,6 +28,7 @@ import json, sys
 import neuroadapt as na
 from neuroadapt.definitions import controllers as ctl
 from neuroadapt.simulation import scenario as sc
+from neuroadapt.simulation.simulate import assemble
 from neuroadapt._kernels import cache_dir, special
 from neuroadapt._kernels.laws import pid
 from neuroadapt._kernels.plants import TWO_LINK
@@ -39,7 +40,8 @@ if args.get("kp_default"):  # the gain default changed in the configuration code
 over = {"simulation.horizon": 0.01, **args.get("overrides", {})}
 s = na.preset("thesis-2link", controller="pid", overrides=over)
 m = na.simulate(s).metrics
-st = special.loop_for(pid.CODE, TWO_LINK, False, False).integrate.stats  # the loop that ran (no predictor)
+a = assemble(s)
+st = special.loop_for(pid.CODE, TWO_LINK, False, special.variant(a.ap, a.rp)).integrate.stats  # the loop that ran
 print(json.dumps({"hits": sum(st.cache_hits.values()), "misses": sum(st.cache_misses.values()),
                   "ise": m["ise"], "kp": s.controller.kp, "dir": str(cache_dir()), "file": na.__file__}))
 """

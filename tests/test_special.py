@@ -49,9 +49,14 @@ def _run(tmp: Path, nb: Path, name: str) -> tuple[dict, dict, str]:
 
 
 def test_cold_run_compiles_only_its_law_and_plant(tmp_path):
+    import neuroadapt as na
     from neuroadapt._kernels import special
     from neuroadapt._kernels.laws import pid
     from neuroadapt._kernels.plants import ONE_LINK
+    from neuroadapt.simulation.simulate import assemble
+
+    a = assemble(na.preset("thesis-1link", controller="pid"))
+    tag = special._tag(pid.CODE, ONE_LINK, False, special.variant(a.ap, a.rp))
 
     nb = tmp_path / "numba-cache"
     nb.mkdir(mode=0o700)
@@ -61,7 +66,7 @@ def test_cold_run_compiles_only_its_law_and_plant(tmp_path):
     assert err.count(NOTICE) == 1 and cold["cache"] in err
     compiled = cold["compiled"]
     assert compiled, "a cold cache compiles"
-    own = f"neuroadapt._kernels._special_{special._tag(pid.CODE, ONE_LINK, False, False)}."
+    own = f"neuroadapt._kernels._special_{tag}."
     for name in compiled:
         module = name.rpartition(".")[0]
         assert module.startswith("neuroadapt._kernels."), name
@@ -69,13 +74,15 @@ def test_cold_run_compiles_only_its_law_and_plant(tmp_path):
             assert module.startswith(own), f"{name}: another law, plant or controller's loop"
         assert ".laws." not in module or module.endswith(".laws.pid"), f"{name}: another law's kernel"
         assert not module.endswith((".chain", ".sampled", ".sensors", ".spectral", ".symeig", ".predictor")), name
+        # no actuator chain in this scenario: no chain element, no compensator
+        assert not name.endswith((".chain_element", ".nn_dz", ".adaptive_dz_inverse", ".backlash", ".saturation")), name
     # the loop's entry and its steps, once each (no second compile for a literal argument type)
     assert compiled.count(own + "loop.integrate") == 1 and compiled.count(own + "loop.steps") == 1
     # the generic loop compiles ~170 functions (every law and plant); this pair needs a small part
-    # (the law, the plant and the loop, plus the actuator elements, which every loop carries
-    # because the chain is chosen at run time; the delay predictor only with an actuator that has it)
-    assert len(compiled) <= 35, compiled
-    generated = Path(cold["cache"]) / "special" / special._tag(pid.CODE, ONE_LINK, False, False)
+    # (the law, the plant and the loop; the actuator chain's elements and the delay predictor
+    # only for an actuator that has them)
+    assert len(compiled) <= 25, compiled
+    generated = Path(cold["cache"]) / "special" / tag
     assert (generated / "loop.py").is_file() and any((generated / "__pycache__").glob("*.nbi"))
 
     warm, again, err = _run(tmp_path, nb, "warm.json")
@@ -104,23 +111,38 @@ def test_generated_source_keeps_only_its_branches():
     assert "m = 0\n" in loop and "m = sampled.period_steps(sp)" in special.source("loop", mlnn.CODE, TWO_LINK, True)
 
 
-def test_a_loop_without_the_delay_predictor_does_not_carry_it():
-    """An actuator without the predictor gets the loop in which ``predictor.find`` is −1
-    (numba prunes the predictor's branches); one with it gets the loop that keeps them,
-    and :func:`special.has_predictor` tells the two apart from the packed actuator."""
+def test_a_loop_folds_the_facts_of_its_scenario():
+    """A scenario's facts (:data:`special.FACTS`) are constants of its loop: without the delay
+    predictor ``predictor.find`` is −1, without a chain element the chain's length is 0 (numba
+    prunes what the other values need); a scenario with them gets a loop that keeps them, and
+    a batch the loop of the facts all its scenarios share."""
     import neuroadapt as na
     from neuroadapt._kernels import special
+    from neuroadapt._kernels.actuators import DZ_SINUSOIDAL
     from neuroadapt._kernels.laws import mlnn
     from neuroadapt._kernels.plants import TWO_LINK
     from neuroadapt.simulation.simulate import assemble
 
-    without = special.source("loop", mlnn.CODE, TWO_LINK, False, False)
-    assert "pi = -1\n" in without and "predictor.find(" not in without
-    assert "pi = predictor.find(ap)" in special.source("loop", mlnn.CODE, TWO_LINK, False, True)
-    assert special._tag(mlnn.CODE, TWO_LINK, False, False) != special._tag(mlnn.CODE, TWO_LINK, False, True)
     s = na.preset("thesis-2link")
-    assert not special.has_predictor(assemble(s).ap)
+    facts = special.variant(assemble(s).ap, assemble(s).rp)
+    assert facts == (("predictor", -1), ("chain", 0), ("reference", False), ("deadzone", DZ_SINUSOIDAL))
+    without = special.source("loop", mlnn.CODE, TWO_LINK, False, facts)
+    assert "pi = -1\n" in without and "predictor.find(" not in without
+    assert "pi = predictor.find(ap)" in special.source("loop", mlnn.CODE, TWO_LINK, False)
+    act = special.source("actuators", mlnn.CODE, TWO_LINK, False, facts)
+    assert "n_el = 0\n" in act and f"kind = {DZ_SINUSOIDAL}\n" in act
+    assert "actuators" in special.copied(False, facts) and "actuators" not in special.copied(False)
+    # the functions the loop reaches through a copied one are copied too; the rest are the shipped ones
+    loop = special.source("loop", mlnn.CODE, TWO_LINK, False, facts)
+    assert "def time_signals(" in loop and "from neuroadapt._kernels.loop import copy_time_signals" in loop
+    assert "from neuroadapt._kernels.actuators import chain_element" in act
+
     delayed = s.with_overrides({"simulation.dt": 1e-3, "actuator.deadzone.kind": "none", "actuator.inverse.enabled": False,
                                 "actuator.chain": ["delay"], "actuator.delay.delay": 0.01,
                                 "actuator.predictor.enabled": True})
-    assert special.has_predictor(assemble(delayed).ap)
+    d = assemble(delayed)
+    other = special.variant(d.ap, d.rp)
+    assert ("predictor", -1) not in other and ("chain", 0) not in other and ("deadzone", 0) in other
+    assert special._tag(mlnn.CODE, TWO_LINK, False, facts) != special._tag(mlnn.CODE, TWO_LINK, False, other)
+    assert special.common([facts, other]) == (("reference", False),)
+    assert special.common([facts, facts]) == facts

@@ -318,9 +318,27 @@ def nn_dz(ap, p, so, j, n, w, e, ed, hs, step, commit):
 
 
 @njit(cache=True, _nrt=False, inline='always')
+def profile_kind(ap):
+    """The deadzone profile kind of ``ap`` (``DZ_NONE`` … ``DZ_RANDOM``).
+
+    A fact of the scenario: the loop generated for one kind reads its value here
+    (:mod:`.special`), so the other kinds' branches are not compiled."""
+    return int(ap[0])
+
+
+@njit(cache=True, _nrt=False, inline='always')
+def chain_length(ap):
+    """The number of elements in the actuator chain of ``ap``.
+
+    A fact of the scenario: the loop generated for an actuator without a chain reads 0
+    here (:mod:`.special`), so no chain element is compiled into it."""
+    return int(ap[int(ap[CHAIN_AT])])
+
+
+@njit(cache=True, _nrt=False, inline='always')
 def widths(ap, t, j, n):
     """Deadzone widths (d⁺(t), d⁻(t)) of joint ``j``; (0, 0) where it is off."""
-    kind = int(ap[0])
+    kind = profile_kind(ap)
     if kind == DZ_NONE or ap[HEAD + B_ON * n + j] == 0.0:
         return 0.0, 0.0
     p = int(ap[PROFILE_AT])
@@ -477,28 +495,29 @@ def apply_rows(ap, sig, tau_row, e_row, ed_row, u_row, tau_in_row, dp_row, dm_ro
             u = inverse_deadzone(tau, ap[HEAD + B_DBAR_PLUS * n + j], ap[HEAD + B_DBAR_MINUS * n + j]) if inv else tau
             sig[u_row, j] = u
             sig[tau_in_row, j] = u  # the chain's signal, until the deadzone
-        c0 = int(ap[CHAIN_AT])
-        i = c0 + 1
-        for _ in range(int(ap[c0])):
-            kind = int(ap[i])
-            if kind == EL_SATURATION:
-                for j in range(n):
-                    sig[tau_in_row, j] = saturation(sig[tau_in_row, j], ap[i + 3 + j])
-            elif kind == EL_PREDICTOR:
-                # the identity on the signal; it keeps the law's torque τ_k (:mod:`.predictor`)
-                if commit:
-                    L = int(ap[i + 4])
-                    so = int(ap[i + 1])
+        n_el = chain_length(ap)
+        if n_el != 0:  # the test a loop without a chain reads as 0 != 0 (nothing below compiled)
+            i = int(ap[CHAIN_AT]) + 1
+            for _ in range(n_el):
+                kind = int(ap[i])
+                if kind == EL_SATURATION:
                     for j in range(n):
-                        hs[so + j * L + step % L] = sig[tau_row, j]
-            else:
-                comp = is_compensator(int(ap[i]))
-                for j in range(n):
-                    sig[tau_in_row, j] = chain_element(ap, i, j, n, sig[tau_in_row, j], sig, e_row, ed_row, hs,
-                                                       step, commit)
-                    if comp:  # u: the command after the inverse, here the compensator's
-                        sig[u_row, j] = sig[tau_in_row, j]
-            i += 3 + int(ap[i + 2])
+                        sig[tau_in_row, j] = saturation(sig[tau_in_row, j], ap[i + 3 + j])
+                elif kind == EL_PREDICTOR:
+                    # the identity on the signal; it keeps the law's torque τ_k (:mod:`.predictor`)
+                    if commit:
+                        L = int(ap[i + 4])
+                        so = int(ap[i + 1])
+                        for j in range(n):
+                            hs[so + j * L + step % L] = sig[tau_row, j]
+                else:
+                    comp = is_compensator(int(ap[i]))
+                    for j in range(n):
+                        sig[tau_in_row, j] = chain_element(ap, i, j, n, sig[tau_in_row, j], sig, e_row, ed_row, hs,
+                                                           step, commit)
+                        if comp:  # u: the command after the inverse, here the compensator's
+                            sig[u_row, j] = sig[tau_in_row, j]
+                i += 3 + int(ap[i + 2])
         for j in range(n):
             sig[tau_in_row, j] = deadzone(sig[tau_in_row, j], sig[dp_row, j], sig[dm_row, j])
     if commit:
@@ -509,7 +528,7 @@ def apply_rows(ap, sig, tau_row, e_row, ed_row, u_row, tau_in_row, dp_row, dm_ro
 def is_identity(ap):
     """True if the actuator passes τ through unchanged: no deadzone profile, no inverse
     deadzone and an empty chain."""
-    return int(ap[0]) == DZ_NONE and ap[1] == 0.0 and int(ap[int(ap[CHAIN_AT])]) == 0
+    return profile_kind(ap) == DZ_NONE and ap[1] == 0.0 and chain_length(ap) == 0
 
 
 @njit(cache=True, _nrt=False, inline='always')
@@ -522,16 +541,16 @@ def widths_into(ap, t, n, sig, dp_row, dm_row):
     the same ω and φ (other d0 or amplitude; the same argument, so the same value as
     :func:`widths` computes)."""
     s0 = HEAD + B_SAME * n
-    sinusoidal = int(ap[0]) == DZ_SINUSOIDAL
+    kind = profile_kind(ap)  # compared in each test, not kept in a flag: a constant in a generated loop
     p0 = int(ap[PROFILE_AT])
-    sp0 = np.sin(ap[p0 + 2] * t + ap[p0 + 3]) if sinusoidal else 0.0
-    sm0 = np.sin(ap[p0 + 6] * t + ap[p0 + 7]) if sinusoidal else 0.0
+    sp0 = np.sin(ap[p0 + 2] * t + ap[p0 + 3]) if kind == DZ_SINUSOIDAL else 0.0
+    sm0 = np.sin(ap[p0 + 6] * t + ap[p0 + 7]) if kind == DZ_SINUSOIDAL else 0.0
     for j in range(n):
         src = int(ap[s0 + j])
         if src != j:
             sig[dp_row, j] = sig[dp_row, src]
             sig[dm_row, j] = sig[dm_row, src]
-        elif sinusoidal and ap[HEAD + B_ON * n + j] != 0.0:
+        elif kind == DZ_SINUSOIDAL and ap[HEAD + B_ON * n + j] != 0.0:
             # widths()'s arithmetic, term for term
             p = p0 + SIN_STRIDE * j
             sp = sp0 if ap[p + 2] == ap[p0 + 2] and ap[p + 3] == ap[p0 + 3] else np.sin(ap[p + 2] * t + ap[p + 3])

@@ -25,6 +25,15 @@ PPOLY = -1.0
 
 
 @njit(cache=True, _nrt=False, inline='always')
+def is_ppoly(rp):
+    """Whether ``rp`` is a piecewise polynomial (else a sum of sines).
+
+    A fact of the scenario: the loop generated for one kind reads its value here
+    (:mod:`.special`), so the other kind's branch is not compiled."""
+    return rp[0] < 0.0
+
+
+@njit(cache=True, _nrt=False, inline='always')
 def joint(rp, t, j):
     """(q_d, q̇_d, q̈_d) of joint ``j`` at time t (sums of sines)."""
     K = int(rp[0])
@@ -79,7 +88,7 @@ def piece(rp, t, s, j):
 
 @njit(cache=True)
 def evaluate(rp, t, n, q_des, qd_des, qdd_des):
-    if rp[0] < 0.0:
+    if is_ppoly(rp):
         s = segment(rp, t)
         for j in range(n):
             q_des[j], qd_des[j], qdd_des[j] = piece(rp, t, s, j)
@@ -96,7 +105,7 @@ def into(rp, t, n, sig, row):
     whose parameters equal the first joint's (the thesis path (5.50)) copies its values
     instead of evaluating the same sines again; with one sine term, a joint with the first
     joint's ω and φ (other offset or amplitude) reuses its sine and cosine."""
-    if rp[0] < 0.0:
+    if is_ppoly(rp):
         s = segment(rp, t)
         for j in range(n):
             sig[row, j], sig[row + 1, j], sig[row + 2, j] = piece(rp, t, s, j)

@@ -16,18 +16,26 @@ through), by a transformation of their syntax tree that changes no arithmetic:
   (``ckind``, ``plant_kind``; ``kind`` in :mod:`.plants`);
 - in such a function every read of a kind parameter becomes the constant, and an
   integer module constant compared in a condition (``plants.CHAIN``, ``MLNN``) becomes
-  its value — numba prunes a branch whose condition compares two constants;
-- a function without a kind parameter is not copied: the copy imports the shipped one,
-  so it is compiled (and cached) once for every specialisation;
-- a module without kind parameters (:mod:`.chain`, :mod:`.actuators`, …) is the shipped
-  module itself;
-- in a loop for an actuator without the delay predictor, a call of :func:`.predictor.find`
-  (the predictor's index in the chain, −1 if there is none) becomes −1, so the predictor's
-  kernels are not compiled either.
+  its value — numba prunes a branch whose condition compares two constants; the leading
+  comparisons of constants in ``and`` / ``or`` are decided (``time_only = False``), since
+  numba prunes a branch on a constant but not on a flag computed from one;
+- a function that is not copied (below) is imported from the shipped module, so it is
+  compiled (and cached) once for every specialisation;
+- a *fact* of the scenario (:data:`FACTS`: the delay predictor's place in the actuator
+  chain, the chain's length, the reference's kind, the deadzone profile's kind) is read by
+  a kernel function of one packed array; in a loop for a scenario whose fact has one of
+  the values that are folded (no predictor, no chain element, either reference kind, any
+  profile kind), every call of that function becomes its value, so the branches of the
+  other values are not compiled (the chain's elements and the predictor's kernels, the
+  other reference and profile kinds);
+- a function is copied if it has a kind parameter, reads a folded fact, or calls a
+  function that is copied (so the copy of :func:`.loop.time_signals` calls the copies of
+  the reference and width functions); a module without a copied function (:mod:`.chain`,
+  …) is the shipped module itself.
 
 The copies are written as real source files into the kernel cache folder
 (:data:`neuroadapt._kernels.CACHE`, named after the hash of every kernel source, this
-file's included), ``special/law<code>_plant<kind>_<continuous|sampled>/``, and imported
+file's included), ``special/law<code>_plant<kind>_<continuous|sampled>_<facts>/``, and imported
 as an ordinary package, so numba caches their compiled code on disk like the shipped
 kernels' (beside them, in ``__pycache__``; a jitted function passed as an argument would
 defeat that cache, and nothing is passed).  A file is written only when it is missing or
@@ -41,6 +49,7 @@ same operations, fewer branches.
 from __future__ import annotations
 
 import ast
+import functools
 import importlib
 import os
 import sys
@@ -52,9 +61,19 @@ from . import _HERE, CACHE
 
 #: The function giving a controller's sample period in steps (0: continuous), :mod:`.sampled`.
 PERIOD_STEPS = "period_steps"
-#: The function giving the index of the delay predictor in the actuator chain (-1: none),
-#: :mod:`.predictor`; ``(module, function)``.
-PREDICTOR_FIND = ("predictor", "find")
+#: The facts of a scenario that a loop can be specialised to: name -> (module, function of
+#: one packed array, that array (``"ap"`` the actuator, ``"rp"`` the reference), the values
+#: that are folded).  A loop for a scenario whose fact has one of those values reads it as a
+#: constant; any other value (a chain of some length, the predictor at some index) keeps
+#: the call.
+FACTS = {
+    "predictor": ("predictor", "find", "ap", (-1,)),  # its index in the chain, -1: none
+    "chain": ("actuators", "chain_length", "ap", (0,)),  # the number of chain elements
+    "reference": ("references", "is_ppoly", "rp", (False, True)),  # piecewise polynomial, else sums of sines
+    "deadzone": ("actuators", "profile_kind", "ap", (0, 1, 2, 3)),  # DZ_NONE … DZ_RANDOM
+}
+#: The loop for any scenario (no fact folded).
+GENERAL: tuple = ()
 #: The kind parameters: name -> "law" or "plant"; :mod:`.plants` calls its plant kind ``kind``.
 KIND_PARAMS = {"ckind": "law", "plant_kind": "plant"}
 _MODULE_KIND_PARAMS = {"plants": {"kind": "plant"}}
@@ -64,7 +83,7 @@ _MODULE_KIND_PARAMS = {"plants": {"kind": "plant"}}
 DONE = "generated.txt"
 
 _SHIPPED = __name__.rpartition(".")[0]  # neuroadapt._kernels
-_BUILT: dict[tuple[int, int, bool, bool], types.ModuleType] = {}
+_BUILT: dict[tuple[int, int, bool, tuple], types.ModuleType] = {}
 
 
 def _modules() -> list[str]:
@@ -104,15 +123,65 @@ def _parse(module: str) -> ast.Module:
     return ast.parse((path / "__init__.py" if path.is_dir() else path.with_suffix(".py")).read_text())
 
 
-def copied() -> list[str]:
-    """The kernel modules that have a function with a kind parameter (copied per pair)."""
-    out = []
-    for m in _modules():
-        params = _kind_params(m)
-        if any(isinstance(f, ast.FunctionDef) and _is_kernel(f) and _kinds_of(f, params)
-               for f in _parse(m).body):
-            out.append(m)
+def _fact_functions(facts: tuple) -> dict[int, object]:
+    """id(shipped function) -> the constant its calls become in a loop of folded ``facts``."""
+    out = {}
+    for name, value in facts:
+        module, fn, _, _ = FACTS[name]
+        out[id(getattr(importlib.import_module(f"{_SHIPPED}.{module}"), fn))] = value
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def _plan(sampled: bool, facts: tuple) -> dict[str, set[str]]:
+    """The functions copied in a loop of (``sampled``, folded ``facts``): module -> names.
+
+    A kernel function is copied if it has a kind parameter, if a call in it becomes a
+    constant (a folded fact; ``period_steps`` in a continuous loop), or if it calls a
+    copied function (to a fixed point, across modules)."""
+    folding = _fact_functions(facts)
+    period = id(getattr(importlib.import_module(f"{_SHIPPED}.sampled"), PERIOD_STEPS))
+    folded = set(folding) | ({period} if not sampled else set())
+    calls: dict[tuple[str, str], set[int]] = {}
+    defined: dict[int, tuple[str, str]] = {}
+    out: dict[str, set[str]] = {}
+    with_kind: set[int] = set()
+    for m in _modules():
+        shipped = importlib.import_module(f"{_SHIPPED}.{m}")
+        params = _kind_params(m)
+        for node in _parse(m).body:
+            if not (isinstance(node, ast.FunctionDef) and _is_kernel(node)):
+                continue
+            defined[id(getattr(shipped, node.name))] = (m, node.name)
+            finder = _Specialise({}, shipped, _locals(node), False)
+            calls[(m, node.name)] = {id(c) for c in map(finder._callee, (n.func for n in ast.walk(node)
+                                                                         if isinstance(n, ast.Call))) if c is not None}
+            if _kinds_of(node, params):
+                with_kind.add(id(getattr(shipped, node.name)))
+            if _kinds_of(node, params) or calls[(m, node.name)] & folded:
+                out.setdefault(m, set()).add(node.name)
+    grown = True
+    while grown:
+        grown = False
+        copies = {id_ for id_, (m, name) in defined.items() if name in out.get(m, ())}
+        for (m, name), callees in calls.items():
+            if name not in out.get(m, ()) and callees & copies:
+                out.setdefault(m, set()).add(name)
+                grown = True
+    for id_, (m, name) in defined.items():
+        # a copy without a kind parameter would pass a kind of its own choosing to a copy
+        # that reads the loop's: not specialisable
+        if name in out.get(m, ()) and id_ not in with_kind and calls[(m, name)] & with_kind:
+            raise RuntimeError(f"{m}.{name} calls a function with a kind parameter without having one: "
+                               "it cannot be specialised")
+    return out
+
+
+def copied(sampled: bool = True, facts: tuple = GENERAL) -> list[str]:
+    """The kernel modules that have a copied function in a loop of (``sampled``, folded
+    ``facts``) (:func:`_plan`), parents before children."""
+    plan = _plan(bool(sampled), tuple(facts))
+    return [m for m in _modules() if m in plan]
 
 
 class _Specialise(ast.NodeTransformer):
@@ -120,16 +189,17 @@ class _Specialise(ast.NodeTransformer):
     (``plants.CHAIN``, ``MLNN``) -> its value, so that both sides of a kind test are
     constants (the parameters stay variables elsewhere: the calls keep their types).
     In a continuous loop, a call of ``period_steps`` (the controller's sample period
-    in steps, 0 for a continuous controller) -> 0; in a loop without the delay
-    predictor, a call of ``predictor.find`` -> -1."""
+    in steps, 0 for a continuous controller) -> 0; a call of a fact's function
+    (:data:`FACTS`) folded in this loop -> the fact's value (``facts``: id of the
+    shipped function -> value)."""
 
     def __init__(self, kinds: dict[str, int], shipped: types.ModuleType, local: set[str], continuous: bool,
-                 predictor: bool = True):
+                 facts: dict[int, object] | None = None):
         self.kinds = kinds
         self.shipped = shipped
         self.local = local
         self.continuous = continuous
-        self.predictor = predictor
+        self.facts = facts or {}
 
     def visit_Call(self, node):
         self.generic_visit(node)
@@ -137,8 +207,9 @@ class _Specialise(ast.NodeTransformer):
         name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", None)
         if self.continuous and name == PERIOD_STEPS:
             return ast.copy_location(ast.Constant(0), node)
-        if not self.predictor and self._callee(f) is _predictor_find():
-            return ast.copy_location(ast.Constant(-1), node)
+        callee = self._callee(f)
+        if callee is not None and id(callee) in self.facts:
+            return ast.copy_location(ast.Constant(self.facts[id(callee)]), node)
         return node
 
     def _callee(self, f):
@@ -174,6 +245,36 @@ class _Specialise(ast.NodeTransformer):
         node.left, node.comparators = folded[0], folded[1:]
         return node
 
+    def visit_BoolOp(self, node):
+        """``a and b`` / ``a or b`` whose leading operands compare two constants (a kind
+        test, after :meth:`visit_Compare`): those are decided here as Python would
+        (``True and rest`` is ``rest``, ``False and rest`` is False; the same for ``or``),
+        so a flag such as ``time_only = ckind == OPEN_LOOP and …`` becomes the constant
+        that numba prunes on (it prunes a branch on a constant, not on a flag computed
+        from one)."""
+        self.generic_visit(node)
+        decides = isinstance(node.op, ast.Or)  # the operand value that decides the whole
+        values = list(node.values)
+        while values and _decided(values[0]) is not None:
+            if _decided(values.pop(0)) == decides:
+                return ast.copy_location(ast.Constant(decides), node)
+        if not values:
+            return ast.copy_location(ast.Constant(not decides), node)
+        if len(values) == 1:
+            return values[0]
+        node.values = values
+        return node
+
+
+def _decided(node) -> bool | None:
+    """The value of a comparison of two constants (``5 == 9``), else None."""
+    if not (isinstance(node, ast.Compare) and len(node.ops) == 1 and isinstance(node.left, ast.Constant)
+            and isinstance(node.comparators[0], ast.Constant)):
+        return None
+    a, b = node.left.value, node.comparators[0].value
+    ops = {ast.Eq: a == b, ast.NotEq: a != b, ast.Lt: a < b, ast.LtE: a <= b, ast.Gt: a > b, ast.GtE: a >= b}
+    return ops.get(type(node.ops[0]))
+
 
 def _locals(fn: ast.FunctionDef) -> set[str]:
     names = {a.arg for a in fn.args.posonlyargs + fn.args.args + fn.args.kwonlyargs}
@@ -183,44 +284,59 @@ def _locals(fn: ast.FunctionDef) -> set[str]:
     return names
 
 
-def _predictor_find():
-    module, name = PREDICTOR_FIND
-    return getattr(importlib.import_module(f"{_SHIPPED}.{module}"), name)
+def variant(ap, rp) -> tuple:
+    """The facts of the packed scenario (actuator ``ap``, reference ``rp``) that a loop can
+    be specialised to: ``((name, value), …)`` in :data:`FACTS` order, the facts whose value
+    is one of those folded (each fact's shipped function, run as Python: nothing is
+    compiled).  The loop of these facts serves this scenario (and those with the same
+    facts); :data:`GENERAL` serves any."""
+    arrays = {"ap": ap, "rp": rp}
+    out = []
+    for name, (module, fn, arg, values) in FACTS.items():
+        value = getattr(importlib.import_module(f"{_SHIPPED}.{module}"), fn).py_func(arrays[arg])
+        value = type(values[0])(value)
+        if value in values:
+            out.append((name, value))
+    return tuple(out)
 
 
-def has_predictor(ap) -> bool:
-    """Whether the packed actuator ``ap`` has the delay predictor in its chain (the shipped
-    :func:`.predictor.find`, run as Python: nothing is compiled)."""
-    return _predictor_find().py_func(ap) >= 0
+def common(variants) -> tuple:
+    """The facts of a loop that serves every scenario of ``variants`` (each a :func:`variant`):
+    those they all share."""
+    variants = list(variants)
+    return tuple(f for f in variants[0] if all(f in v for v in variants[1:])) if variants else GENERAL
 
 
-def source(module: str, law: int, plant: int, sampled: bool, predictor: bool = True) -> str:
-    """The source of ``module``'s copy for (law code, plant kind, sampled controller,
-    delay predictor in the chain)."""
+def source(module: str, law: int, plant: int, sampled: bool, facts: tuple = GENERAL) -> str:
+    """The source of ``module``'s copy for (law code, plant kind, sampled controller, the
+    scenario's folded facts :func:`variant`)."""
     values = {"law": law, "plant": plant}
     params = _kind_params(module)
     shipped = importlib.import_module(f"{_SHIPPED}.{module}")
+    keep = _plan(bool(sampled), tuple(facts)).get(module, set())
+    folding = _fact_functions(facts)
     tree = _parse(module)
     body = []
     for node in tree.body:
         if isinstance(node, ast.FunctionDef) and _is_kernel(node):
-            kinds = _kinds_of(node, params)
-            if not kinds:  # no kind parameter: the shipped function itself (compiled once for all pairs)
+            if node.name not in keep:  # the shipped function itself (compiled once for all loops)
                 body.append(ast.ImportFrom(module=shipped.__name__, names=[ast.alias(node.name)], level=0))
                 continue
+            kinds = _kinds_of(node, params)
             local = _locals(node)
             assigned = {n.id for n in ast.walk(node) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Store)}
             if assigned & kinds.keys():
                 raise RuntimeError(f"{module}.{node.name} assigns its kind parameter {sorted(assigned & kinds.keys())}: "
                                    "it cannot be specialised")
             node = _Specialise({p: values[k] for p, k in kinds.items()}, shipped, local - kinds.keys(),
-                               not sampled, predictor).visit(node)
+                               not sampled, folding).visit(node)
         body.append(node)
     tree.body = body
     ast.fix_missing_locations(tree)
+    facts_text = ", ".join(f"{k} = {v!r}" for k, v in facts) or "no fact folded"
     head = (f"# Generated by {_SHIPPED}.special from {module.replace('.', '/')}.py for law code {law} on plant "
-            f"kind {plant}, {'sampled' if sampled else 'continuous'} controller, "
-            f"{'with' if predictor else 'without'} the delay predictor; regenerated, never edited.\n")
+            f"kind {plant}, {'sampled' if sampled else 'continuous'} controller, {facts_text}; "
+            "regenerated, never edited.\n")
     return head + ast.unparse(tree) + "\n"
 
 
@@ -239,25 +355,31 @@ def _write(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def _tag(law: int, plant: int, sampled: bool, predictor: bool = True) -> str:
-    return (f"law{law}_plant{plant}_{'sampled' if sampled else 'continuous'}"
-            f"{'_predictor' if predictor else ''}").replace("-", "m")
+#: A folded fact's part of a loop's folder name (a deadzone profile kind k: ``dz<k>``).
+_LABELS = {("predictor", -1): "nopredictor", ("chain", 0): "nochain", ("reference", False): "sines",
+           ("reference", True): "ppoly"}
 
 
-def folder(law: int, plant: int, sampled: bool, predictor: bool = True) -> Path:
-    """Where the copies for (law code, plant kind, sampled controller, delay predictor) are written."""
-    return Path(CACHE) / "special" / _tag(law, plant, sampled, predictor)
+def _tag(law: int, plant: int, sampled: bool, facts: tuple = GENERAL) -> str:
+    folded = "".join(f"_{_LABELS.get(f, f'dz{f[1]}')}" for f in facts)
+    return f"law{law}_plant{plant}_{'sampled' if sampled else 'continuous'}{folded}".replace("-", "m")
 
 
-def loop_for(law: int, plant: int, sampled: bool = True, predictor: bool = True) -> types.ModuleType:
+def folder(law: int, plant: int, sampled: bool, facts: tuple = GENERAL) -> Path:
+    """Where the copies for (law code, plant kind, sampled controller, folded facts) are written."""
+    return Path(CACHE) / "special" / _tag(law, plant, sampled, facts)
+
+
+def loop_for(law: int, plant: int, sampled: bool = True, facts: tuple = GENERAL) -> types.ModuleType:
     """The :mod:`.loop` that runs the law ``law`` (its code) on the plant kind ``plant``:
     ``integrate``, ``integrate_batch``, ``rhs_only``, ``steps`` and the constants,
     compiling only that law and that plant.  ``sampled=False``: for continuous
     controllers only (the sampled-data path is not compiled; a sampled controller's
-    ``sp`` must not be passed to it).  ``predictor=False``: for actuators without the
-    delay predictor only (:func:`has_predictor`; its kernels are not compiled, and an
-    actuator that has one must not be passed to it)."""
-    key = (int(law), int(plant), bool(sampled), bool(predictor))
+    ``sp`` must not be passed to it).  ``facts``: the scenario's folded facts
+    (:func:`variant`; :func:`common` for a batch), e.g. no delay predictor, no chain
+    element: what the other values need is not compiled, and a scenario with other facts
+    must not be passed to it.  :data:`GENERAL` serves every scenario."""
+    key = (int(law), int(plant), bool(sampled), tuple(facts))
     if key in _BUILT:
         return _BUILT[key]
     root = folder(*key)
@@ -266,7 +388,7 @@ def loop_for(law: int, plant: int, sampled: bool = True, predictor: bool = True)
     try:
         todo = done.read_text().split()
     except OSError:
-        todo = copied()
+        todo = copied(key[2], key[3])
         for m in todo:
             _write(root / Path(*m.split(".")).with_suffix(".py"), source(m, *key))
         _write(done, "\n".join(todo) + "\n")
@@ -299,4 +421,5 @@ def _attach(pkg_name: str, module: str, obj: types.ModuleType) -> None:
     setattr(sys.modules[f"{pkg_name}.{parent}" if parent else pkg_name], name, obj)
 
 
-__all__ = ["KIND_PARAMS", "PERIOD_STEPS", "PREDICTOR_FIND", "copied", "folder", "has_predictor", "loop_for", "source"]
+__all__ = ["FACTS", "GENERAL", "KIND_PARAMS", "PERIOD_STEPS", "common", "copied", "folder", "loop_for", "source",
+           "variant"]

@@ -248,11 +248,12 @@ def _sampled(a: Assembled) -> bool:
     return int(a.sp[_SAMPLE_STEPS]) > 0
 
 
-def _predictor(a: Assembled) -> bool:
-    """Whether the actuator has the delay predictor (only then is its loop compiled with it)."""
-    from .._kernels.special import has_predictor
+def _facts(a: Assembled) -> tuple:
+    """The scenario's facts its loop is specialised to (no delay predictor, no chain element,
+    the reference and deadzone profile kinds): what other values need is not compiled."""
+    from .._kernels.special import variant
 
-    return has_predictor(a.ap)
+    return variant(a.ap, a.rp)
 
 
 def _rk4(s: Scenario, a: Assembled):
@@ -267,7 +268,7 @@ def _rk4(s: Scenario, a: Assembled):
     rec_aux = np.empty((_l.N_AUX, n_rec, a.n))  # signal-major: each signal contiguous
     rec_hs = np.empty((n_rec, recorded_size(s.actuator, a.n)))
     acc = np.zeros((_l.N_ACC, a.n))
-    status, k, x = loop_for(a.ckind, a.plant, _sampled(a), _predictor(a)).integrate(
+    status, k, x = loop_for(a.ckind, a.plant, _sampled(a), _facts(a)).integrate(
         a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N, sim.record_every, sim.divergence_bound,
         rec_x, rec_aux, acc, a.sp, a.hs.copy(), rec_hs)
     if status != _l.OK:
@@ -298,7 +299,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
     t_all = np.arange(N + 1) * sim.dt  # the metrics' grid, every step as for rk4
     warm = np.zeros(_l.warm_size(a.ckind, a.cp, a.n))
     bound = sim.divergence_bound
-    rhs_only = loop_for(a.ckind, a.plant, False, _predictor(a)).rhs_only  # a continuous right-hand side
+    rhs_only = loop_for(a.ckind, a.plant, False, _facts(a)).rhs_only  # a continuous right-hand side
 
     reached = [0.0, a.x0, 0]  # the solver's latest time and state, evaluations so far
     budget = SOLVE_IVP_EVALUATIONS_PER_STEP * max(N, 1000)
@@ -555,8 +556,10 @@ def _run_ordered(group: list[tuple[Scenario, Assembled]], clock: dict[str, float
             _pad_rows([a.rp for _, a in group]), a0.ckind, _pad_rows([a.cp for _, a in group]),
             X0, dt, n_steps, bound, status, k_end, X_end, ACC,
             _pad_rows([a.sp for _, a in group]), _pad_rows([a.hs for _, a in group]))
+    from .._kernels.special import common
+
     kernel = loop_for(a0.ckind, a0.plant, any(_sampled(a) for _, a in group),
-                      any(_predictor(a) for _, a in group)).integrate_batch
+                      common(_facts(a) for _, a in group)).integrate_batch
     t1 = time.perf_counter()
     with numba.parallel_chunksize(1):
         kernel(*args)

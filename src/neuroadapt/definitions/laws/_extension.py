@@ -108,20 +108,21 @@ def _fresh(name: str, base: types.ModuleType, **deps: types.ModuleType) -> types
     return mod
 
 
-def loop_for(code: int, plant: int, sampled: bool = True, predictor: bool = True) -> types.ModuleType:
+def loop_for(code: int, plant: int, sampled: bool = True, facts: tuple = special.GENERAL) -> types.ModuleType:
     """The loop kernels (``integrate``, ``integrate_batch``, ``rhs_only``, ``steps``, the
     constants of :mod:`.loop`) that run the law ``code`` on the plant kind ``plant``: for
     a shipped law the loop specialised to that law, plant, (``sampled``) controller and
-    (``predictor``) delay predictor (:func:`.special.loop_for`, which compiles nothing else)."""
+    the scenario's folded ``facts`` (:func:`.special.variant`: no delay predictor, no chain
+    element, …; :func:`.special.loop_for`, which compiles nothing else)."""
     if code < FIRST:
-        return special.loop_for(code, plant, sampled, predictor)
+        return special.loop_for(code, plant, sampled, facts)
     if code not in _KERNELS:
         raise KeyError(f"no extension law of code {code} is registered")
-    key = (frozenset(_KERNELS.items()), int(plant), bool(sampled), bool(predictor))
+    key = (frozenset(_KERNELS.items()), int(plant), bool(sampled), tuple(facts))
     if key not in _BUILT:
         # the loop specialised to this plant, for a code no shipped law has: its dispatch
         # and its plant branches reach no other law or plant (nothing else compiles)
-        base = special.loop_for(code, plant, sampled, predictor)
+        base = special.loop_for(code, plant, sampled, facts)
         ctl = types.ModuleType(f"{base.__package__}._extension_controllers")
         ctl.__dict__.update({k: v for k, v in vars(base.controllers).items() if not k.startswith("__")})
         ctl.law = _dispatch(dict(_KERNELS), base.controllers.law)
