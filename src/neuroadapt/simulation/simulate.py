@@ -17,6 +17,7 @@ import numpy as np
 from .._kernels import loop as _l
 from .._kernels import references as _kr
 from .._kernels.sensors import M as _SAMPLE_STEPS
+from .._kernels.special import common, variant
 from ..definitions.actuators import recorded, recorded_size
 from ..definitions.laws import Context
 from ..definitions.laws._extension import loop_for
@@ -46,7 +47,7 @@ class Assembled:
     sp: np.ndarray | None = None  # sampled-data parameters (neuroadapt.definitions.sensors.pack_hardware)
     hs: np.ndarray | None = None  # initial hardware state; integrate a copy
     call: object | None = None  # a law in Python: run by neuroadapt.simulation.python_loop, not the compiled loop
-    predictor: bool = False  # the actuator chain has the delay predictor (its loop is compiled with it)
+    facts: tuple = ()  # what its loop is specialised to (neuroadapt._kernels.special.variant)
 
 
 
@@ -108,13 +109,10 @@ def _q_des0(rp: np.ndarray, n: int) -> np.ndarray:
 
 
 
-def _actuator(s: Scenario) -> tuple[np.ndarray, bool]:
-    """The packed actuator ``ap`` and whether its chain has the delay predictor."""
-    from .._kernels.special import has_predictor
-
+def _actuator(s: Scenario) -> np.ndarray:
+    """The packed actuator ``ap``."""
     sim = s.simulation
-    ap = s.actuator.pack(s.plant.n, sim.horizon, sim.dt, s.plant.effort_limits, s.controller.period)
-    return ap, has_predictor(ap)
+    return s.actuator.pack(s.plant.n, sim.horizon, sim.dt, s.plant.effort_limits, s.controller.period)
 
 
 
@@ -188,21 +186,26 @@ def assemble(s: Scenario, like: tuple[Scenario, Assembled] | None = None) -> Ass
     else:
         hw = (n, sim.horizon, sim.dt, s.controller.period, nxc)
         sp, hs = (x.copy() for x in _packed("hardware", (s.actuator, s.sensors), hw, lambda: pack_hardware(s, nxc)))
+    limits = s.plant.effort_limits
+    grid = (n, sim.horizon, sim.dt, s.controller.period, stamp,
+            None if limits is None else tuple(np.asarray(limits).tolist()))
     if same_actuator:
-        ap, predictor = pa.ap, pa.predictor
+        ap = pa.ap
     else:
-        limits = s.plant.effort_limits
-        ap, predictor = _packed("actuator", (s.actuator,), (n, sim.horizon, sim.dt, s.controller.period, stamp,
-                                                None if limits is None else tuple(np.asarray(limits).tolist())),
-                                lambda: _actuator(s))
-        ap = ap.copy()
+        ap = _packed("actuator", (s.actuator,), grid, lambda: _actuator(s)).copy()
+    if same_actuator and _same(s.reference, p.reference):
+        facts = pa.facts
+    elif s.reference.kind == "recorded":
+        facts = variant(ap, rp)
+    else:
+        facts = _packed("facts", (s.actuator, s.reference), grid, lambda: variant(ap, rp))
     if same_plant:
         plant, pp = pa.plant, pa.pp
     else:
         plant, pp = _packed("plant", (s.plant,), (stamp,), lambda: (s.plant.code, s.plant.pack()))
         pp = pp.copy()
     return Assembled(plant, pp, ap, rp, packed.code, packed.params.copy(), x0, n, states, info, sp, hs, packed.call,
-                     predictor)
+                     facts)
 
 
 
@@ -359,9 +362,11 @@ def _sampled(a: Assembled) -> bool:
     return int(a.sp[_SAMPLE_STEPS]) > 0
 
 
-def _predictor(a: Assembled) -> bool:
-    """Whether the actuator has the delay predictor (only then is its loop compiled with it)."""
-    return a.predictor
+def _facts(a: Assembled) -> tuple:
+    """The scenario's facts its loop is specialised to (no delay predictor, no chain element,
+    the reference and deadzone profile kinds: :func:`neuroadapt._kernels.special.variant`,
+    taken when it was packed): what other values need is not compiled."""
+    return a.facts
 
 
 def _rk4(s: Scenario, a: Assembled, every: int | None = None):
@@ -380,7 +385,7 @@ def _rk4(s: Scenario, a: Assembled, every: int | None = None):
     rec_aux = np.empty((_l.N_AUX, n_rec, a.n))  # signal-major: each signal contiguous
     rec_hs = np.empty((n_rec, recorded_size(s.actuator, a.n)))
     acc = np.zeros((_l.N_ACC, a.n))
-    status, k, x = loop_for(a.ckind, a.plant, _sampled(a), a.predictor).integrate(
+    status, k, x = loop_for(a.ckind, a.plant, _sampled(a), _facts(a)).integrate(
         a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N, every, sim.divergence_bound,
         rec_x, rec_aux, acc, a.sp, a.hs.copy(), rec_hs)
     if status != _l.OK:
@@ -411,7 +416,7 @@ def _solve_ivp(s: Scenario, a: Assembled):
     t_all = np.arange(N + 1) * sim.dt  # the metrics' grid, every step as for rk4
     warm = np.zeros(_l.warm_size(a.ckind, a.cp, a.n))
     bound = sim.divergence_bound
-    rhs_only = loop_for(a.ckind, a.plant, False, _predictor(a)).rhs_only  # a continuous right-hand side
+    rhs_only = loop_for(a.ckind, a.plant, False, _facts(a)).rhs_only  # a continuous right-hand side
 
     reached = [0.0, a.x0, 0]  # the solver's latest time and state, evaluations so far
     budget = SOLVE_IVP_EVALUATIONS_PER_STEP * max(N, 1000)
@@ -754,7 +759,7 @@ def _run_ordered(group: list[tuple[Scenario, Assembled]], clock: dict[str, float
             X0, dt, n_steps, bound, status, k_end, X_end, ACC,
             _pad_rows([a.sp for _, a in group]), _pad_rows([a.hs for _, a in group]))
     kernel = loop_for(a0.ckind, a0.plant, any(_sampled(a) for _, a in group),
-                      any(_predictor(a) for _, a in group)).integrate_batch
+                      common(_facts(a) for _, a in group)).integrate_batch
     t1 = time.perf_counter()
     with numba.parallel_chunksize(1):
         kernel(*args)
