@@ -1,7 +1,9 @@
 """Simulation: assemble the closed loop of a scenario and integrate it.
 
 ``method = "rk4"``: the compiled fixed-step classical RK4 (the reference integrator,
-one compiled call, no Python in the time loop).  ``method = "solve_ivp"``: scipy's
+one compiled call, no Python in the time loop).  ``method = "switch"``: the same RK4 with
+the inverse deadzone's switch at τ = 0 located and slid on (:mod:`neuroadapt._kernels.switch`),
+so that it keeps its order through the switch.  ``method = "solve_ivp"``: scipy's
 adaptive solvers on the very same compiled right-hand side, as an independent check.
 """
 
@@ -278,6 +280,50 @@ def _rk4(s: Scenario, a: Assembled):
 
 
 
+def _switch_kernels(a: Assembled):
+    """The event-located RK4 (:mod:`neuroadapt._kernels.switch`) specialised to the law and the plant
+    of ``a`` (generated beside the loop by :mod:`neuroadapt._kernels.special`)."""
+    import sys
+
+    from .._kernels import special
+    from ..definitions.laws._law import FIRST_EXTENSION_CODE
+
+    if a.call is not None or a.ckind >= FIRST_EXTENSION_CODE:
+        raise ScenarioError("simulation.method = 'switch' serves the laws compiled in the package only, not a law "
+                            "written in Python or registered from outside; use simulation.method = 'rk4'")
+    loop = special.loop_for(a.ckind, a.plant, False, False)
+    return sys.modules[loop.__name__.rpartition(".")[0] + ".switch"]
+
+
+def _switch(s: Scenario, a: Assembled):
+    """``simulation.method = "switch"``: RK4 on the grid t_k = k dt with the inverse deadzone's switch
+    located and slid on (:mod:`neuroadapt._kernels.switch`); records and metrics as :func:`_rk4`."""
+    kernels = _switch_kernels(a)
+    sim = s.simulation
+    N = sim.n_steps
+    n_rec = N // sim.record_every + 1
+    rec_x = np.empty((n_rec, a.x0.size))
+    rec_aux = np.empty((_l.N_AUX, n_rec, a.n))
+    acc = np.zeros((_l.N_ACC, a.n))
+    counts = np.zeros(kernels.N_COUNTS, dtype=np.int64)
+    status, k, x = kernels.integrate(a.plant, a.pp, a.ap, a.rp, a.ckind, a.cp, a.x0, sim.dt, N, sim.record_every,
+                                     sim.divergence_bound, rec_x, rec_aux, acc, counts)
+    if status != _l.OK:
+        raise _diverged(a, k * sim.dt, x, sim.divergence_bound)
+    t = np.arange(n_rec) * (sim.dt * sim.record_every)
+    m = _metrics.from_accumulators(acc, N + 1, s.controller.estimates is not None, False)
+    # the integrator's counts go to the result's info (simulate pops them)
+    m[_INFO] = {"switch_events": int(counts[kernels.C_EVENTS]),
+                "switch_sliding_evaluations": int(counts[kernels.C_SLIDE_EVALS]),
+                "switch_evaluations": int(counts[kernels.C_EVALS]),
+                "switch_unresolved_steps": int(counts[kernels.C_UNRESOLVED])}
+    return t, rec_x, rec_aux, m, x, np.empty((n_rec, 0))
+
+
+#: The key under which a run function passes entries of the result's ``info`` with its metrics.
+_INFO = "_info"
+
+
 #: solve_ivp may evaluate the right-hand side this many times per fine step dt (at least
 #: 1000 steps' worth); beyond, the adaptive check is 25 times the work of RK4 and stops.
 SOLVE_IVP_EVALUATIONS_PER_STEP = 100
@@ -434,9 +480,10 @@ def simulate(scenario: Scenario) -> Result:
     a = assemble(scenario)
     _check_recording([(scenario, a)])
     start = time.perf_counter()
-    run = _rk4 if scenario.simulation.method == "rk4" else _solve_ivp
+    run = {"rk4": _rk4, "switch": _switch, "solve_ivp": _solve_ivp}[scenario.simulation.method]
     t, X, aux, m, x_end, H = run(scenario, a)
     wall = time.perf_counter() - start
+    extra = m.pop(_INFO, {})
     n = a.n
     states = _state_dict(a, X)
     states.update(actuator_estimates(scenario, H))
@@ -448,7 +495,7 @@ def simulate(scenario: Scenario) -> Result:
     m.update(a.info)
     m.update(accuracy.metrics(choice))
     info = {"wall_time_s": wall, "method": scenario.simulation.method, "n_steps": scenario.simulation.n_steps,
-            "n_states": int(a.x0.size), **a.info}
+            "n_states": int(a.x0.size), **a.info, **extra}
     if choice is not None:
         info.update(tolerance=asked.simulation.tolerance, pilot_steps=choice.pilot_steps)
     return Result(scenario=scenario, t=t, q=X[:, :n], qd=X[:, n:2 * n],

@@ -117,11 +117,33 @@ class Scenario(Config):
         _sens.check(self.sensors, period, self.plant.n, horizon)
         _act.check_predictor(self.actuator, self.plant.n, dt, horizon, period, self.simulation.method)
         stateful = [c for c in self.actuator.chain if c in _act.STATEFUL]
+        if self.simulation.method == "switch":
+            self._switch_served()
         if self.simulation.method != "rk4" and (stateful or period is not None):
             what = f"actuator.chain elements {stateful}" if stateful else "controller.period"
             raise ValueError(f"{what} need simulation.method = 'rk4' (discrete states stepped on the "
                              f"fixed grid), not {self.simulation.method!r}")
         return self
+
+    def _switch_served(self) -> None:
+        """Refuse what ``simulation.method = "switch"`` cannot serve: it locates the switch of the
+        inverse deadzone (3.2) of a continuous law, so the actuator must be the deadzone (constant
+        or sinusoidal widths) and its inverse alone (docs/conventions.md §6)."""
+        allowed = "simulation.method = 'switch' serves "
+        if self.controller.kind == "python":
+            raise ValueError(f"controller.kind = 'python': {allowed}the compiled laws only (a law written in "
+                             "Python runs in its own sample loop); use simulation.method = 'rk4'")
+        if self.actuator.chain:
+            raise ValueError(f"actuator.chain = {list(self.actuator.chain)}: {allowed}the deadzone and its inverse "
+                             "only (an empty chain: each further element is a switch or a discrete state of its "
+                             "own); use simulation.method = 'rk4'")
+        if self.actuator.deadzone.kind == "random":
+            raise ValueError(f"actuator.deadzone.kind = 'random': {allowed}the deadzone kinds 'none', 'constant' "
+                             "and 'sinusoidal' (random widths jump in time); use simulation.method = 'rk4'")
+        if self.controller.period is not None:
+            raise ValueError(f"controller.period = {self.controller.period:g} s: {allowed}continuous controllers "
+                             "only (a sampled controller holds its torque between samples); use "
+                             "simulation.method = 'rk4'")
 
     # ---- conversions -------------------------------------------------------------
     def to_dict(self) -> dict:

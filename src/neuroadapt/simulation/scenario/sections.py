@@ -529,7 +529,10 @@ class Simulation(Config):
     tolerance: PosFloat | None = Field(
         None, description="Largest trajectory error max_t |q(t) − q_exact(t)| [rad] instead of a step: RK4 at the "
                           "largest step found to meet it (neuroadapt.simulation.accuracy); not with simulation.dt.")
-    method: Literal["rk4", "solve_ivp"] = Field("rk4", description="rk4 (compiled, fixed step) or solve_ivp (scipy, check).")
+    method: Literal["rk4", "switch", "solve_ivp"] = Field(
+        "rk4", description="rk4 (compiled, fixed step), switch (compiled RK4 that locates the inverse deadzone's "
+                           "switch at τ = 0 and slides on it: its order survives the switch) or solve_ivp "
+                           "(scipy, check).")
     ivp_method: Literal["RK45", "DOP853", "Radau", "BDF", "LSODA", "RK23"] = Field(
         "DOP853", description="solve_ivp method.")
     rtol: PosFloat = Field(1e-8, description="solve_ivp relative tolerance.")
@@ -555,8 +558,9 @@ class Simulation(Config):
                 raise ValueError(f"give simulation.dt = {self.dt:g} or simulation.tolerance = {self.tolerance:g}, "
                                  "not both (a tolerance chooses the step)")
             if self.method != "rk4":
+                use = "simulation.dt" if self.method == "switch" else "simulation.rtol / simulation.atol"
                 raise ValueError(f"simulation.tolerance = {self.tolerance:g} chooses the RK4 step; with "
-                                 f"simulation.method = {self.method!r} use simulation.rtol / simulation.atol")
+                                 f"simulation.method = {self.method!r} use {use}")
             if self.tolerance < MIN_TOLERANCE:
                 raise ValueError(f"simulation.tolerance = {self.tolerance:g} rad is below {MIN_TOLERANCE:g} rad, "
                                  "what differences of floating-point runs can resolve")
