@@ -18,6 +18,23 @@ def _q(s, dt, method="rk4"):
     return simulate(s.with_overrides({"simulation.dt": dt, "simulation.stride": m, "simulation.method": method})).q
 
 
+@pytest.mark.parametrize("kind,variant", [("mlnn", "thesis"), ("adaptive", None)])
+def test_order_above_one_and_reaches_1e_6_on_the_thesis_arm(kind, variant):
+    s = na.preset("thesis-2link", controller=kind, variant=variant, overrides={"simulation.horizon": 2.0})
+    fine = _q(s, GRID / 128, "switch")
+    rk4_fine = _q(s, GRID / 1280)  # RK4 at 7.8e-6 s: first order, its own error is about 1e-8 rad
+    assert np.max(np.abs(fine - rk4_fine)) < 1e-7  # two independent references agree
+    steps = [GRID / 4, GRID / 8, GRID / 16]
+    err = [float(np.max(np.abs(_q(s, dt, "switch") - fine))) for dt in steps]
+    orders = np.log2(np.array(err[:-1]) / np.array(err[1:]))
+    assert np.all(orders > 1.5), (err, orders)  # RK4 through the switch: about 1 (docs/performance.md)
+    err_rk4 = float(np.max(np.abs(_q(s, GRID / 8) - rk4_fine)))
+    err_sw = float(np.max(np.abs(_q(s, GRID / 8, "switch") - rk4_fine)))
+    # 1.25e-3 s: 1e-6 rad, and no worse than RK4 (on 2 s the MLNN's largest error at this step is
+    # the smooth start, the same for both; over 10 s RK4 is about 35 times worse, docs/performance.md)
+    assert err_sw <= 1e-6 and err_sw <= err_rk4, (err_sw, err_rk4)
+
+
 def _chattering(horizon=1.0):
     # one-link motor held at a constant position by PID: with RK4, τ crosses 0 thousands of
     # times (the inverse deadzone jumps between +d⁺ and −d⁻); the exact loop slides on τ = 0
