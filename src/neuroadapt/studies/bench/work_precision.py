@@ -39,9 +39,6 @@ Implementations (a case without a numpy baseline has the first two only):
 
 * ``neuroadapt RK4`` — :func:`neuroadapt.simulate`, compiled fixed-step RK4, over
   dt = 0.01 s / m (recording every m-th step, on the 0.01 s grid);
-* ``neuroadapt switch`` — ``simulation.method = "switch"``: the same RK4 with the
-  inverse deadzone's switch at τ = 0 located and slid on (:mod:`neuroadapt._kernels.switch`),
-  over the same steps, where the case's actuator and law are served;
 * ``neuroadapt solve_ivp RK45`` / ``DOP853`` — ``simulation.method = "solve_ivp"``:
   scipy's adaptive solvers on the compiled right-hand side, over rtol (atol = rtol/100);
 * ``scipy RK45`` / ``DOP853`` / ``LSODA`` — ``scipy.integrate.solve_ivp`` on the plain
@@ -110,8 +107,6 @@ SHORT = {"horizon": 0.2, "reps": 2, "cap": 10.0, "rk4_m": (2, 4, 8, 16),
 
 #: The implementations, in the order of the table and the figure.
 NA_RK4 = "neuroadapt RK4"
-#: ``simulation.method = "switch"`` (the inverse deadzone's switch located), over the RK4 steps.
-NA_SWITCH = "neuroadapt switch"
 NA_IVP = ("RK45", "DOP853")
 SCIPY = ("RK45", "DOP853", "LSODA")
 CONTROL = "python-control"
@@ -231,12 +226,6 @@ def _settings(case: str, s, cfg: dict, have_control: bool) -> list[_Setting]:
     n = s.plant.n
     grid = np.arange(round(s.simulation.horizon / GRID) + 1) * GRID
     out = [_Setting(NA_RK4, "dt", GRID / m, _rk4(s, m)) for m in cfg["rk4_m"]]
-    try:  # where the case's actuator and law are served (simulation.method = "switch")
-        sw = s.with_overrides({"simulation.method": "switch"})
-    except ValueError:  # pydantic's ValidationError and ScenarioError are ValueErrors
-        sw = None
-    if sw is not None:
-        out += [_Setting(NA_SWITCH, "dt", GRID / m, _rk4(sw, m)) for m in cfg["rk4_m"]]
     for method in NA_IVP:
         out += [_Setting(f"neuroadapt solve_ivp {method}", "rtol", r, _na_ivp(s, method, r)) for r in cfg["rtols"]]
     base = CASES[case][3]
