@@ -75,6 +75,83 @@ def test_regressor_times_and_transpose_match_the_explicit_regressor(name):
         np.testing.assert_allclose(out, ch.inverse_dynamics(q, qd, qddr), rtol=1e-12, atol=1e-10)
 
 
+# a 3-joint arm the z-axis kernels do not take: a tilted hinge, a slide, an x hinge
+TILTED = """<mujoco model="tilted3">
+  <worldbody>
+    <body name="l1" pos="0 0 0.1" quat="0.9 0.1 0.3 0.2">
+      <joint name="j1" type="hinge" axis="0.6 0 0.8"/>
+      <inertial pos="0.1 0.02 0.03" mass="2" fullinertia="0.02 0.03 0.025 0.001 0.002 -0.001"/>
+      <body name="l2" pos="0.3 0.05 0" quat="0.7 0.7 0 0">
+        <joint name="j2" type="slide" axis="1 0 0"/>
+        <inertial pos="0.15 0 0.01" mass="1.5" fullinertia="0.01 0.02 0.015 0 0.001 0"/>
+        <body name="l3" pos="0.3 0 0.02" quat="0.5 0.5 0.5 0.5">
+          <joint name="j3" type="hinge" axis="1 0 0"/>
+          <inertial pos="0.05 0.01 0" mass="1" fullinertia="0.005 0.004 0.006 0.0005 0 0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def _fused(pp, th, q, qd, qdr, qddr, y, ws, frames=None):
+    """The adaptive laws' fused pass (Γ = 2, ℓ = 0.1, θ̂ and the true θ): Y θ̂, θ̂̇, Y θ."""
+    from neuroadapt._kernels.laws import _chain_ops
+
+    n = q.size
+    out = (np.zeros(n), np.zeros(13 * n), np.zeros(n))
+    if frames is None:
+        _chain_ops.slotine_li(pp, th, q, qd, qdr, qddr, y, 2.0, 0.1, True, True, ws, *out)
+    else:
+        _chain_ops.slotine_li_z(pp, th, q, qd, qdr, qddr, y, 2.0, 0.1, True, True, ws, frames, True, *out)
+    return out
+
+
+@pytest.mark.parametrize("name", ["panda", "planar-3link", "ur5e", "tilted"])
+def test_fused_adaptive_pass_is_the_explicit_regressor(name, tmp_path):
+    """The fused pass (z-axis kernel on the bundled models, generic on the tilted arm with a
+    slide) against the explicit regressor: Y θ̂, −Γ Yᵀ y − Γ ℓ θ̂ and Y θ."""
+    rng = np.random.default_rng(11)
+    if name == "tilted":
+        path = tmp_path / "tilted.xml"
+        path.write_text(TILTED)
+        ch = models.load(path)
+    else:
+        ch = models.load(name)
+    ch = ch.with_friction(viscous=0.3, coulomb=0.4, width=0.05).with_armature(0.1)
+    pp = ch.pack()
+    assert ck.all_revolute_z(pp) == (name != "tilted")
+    n = ch.n
+    ws = np.zeros(ck.work_size(pp))
+    for _ in range(20):
+        q, qd, qdr, qddr, y = (rng.normal(size=n) for _ in range(5))
+        th = ch.theta * (1.0 + 0.3 * rng.normal(size=13 * n))
+        Y = ch.regressor(q, qd, qdr, qddr)
+        yth, dth, ytrue = _fused(pp, th, q, qd, qdr, qddr, y, ws)
+        np.testing.assert_allclose(yth, Y @ th, rtol=1e-12, atol=1e-12 * np.abs(Y @ th).max())
+        ref = -2.0 * (Y.T @ y) - 2.0 * 0.1 * th
+        np.testing.assert_allclose(dth, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+        np.testing.assert_allclose(ytrue, Y @ ch.theta, rtol=1e-12, atol=1e-12 * np.abs(Y @ ch.theta).max())
+
+
+def test_fused_adaptive_pass_on_the_plants_rotations_is_the_same_pass():
+    """Under ideal sensing the closed loop hands the adaptive law the link rotations of the
+    plant's forward dynamics at the same q: the same numbers as the law's own, bit for bit."""
+    rng = np.random.default_rng(12)
+    ch = models.load("panda").with_friction(coulomb=0.4, width=0.05)
+    pp = ch.pack()
+    ws, pws = np.zeros(ck.work_size(pp)), np.zeros(ck.work_size(pp))
+    for _ in range(10):
+        q, qd, qdr, qddr, y = (rng.normal(size=7) for _ in range(5))
+        th = ch.theta * (1.0 + 0.3 * rng.normal(size=91))
+        ck.dynamics_form(pp, q, qd, pws)
+        given = _fused(pp, th, q, qd, qdr, qddr, y, ws, frames=pws)
+        own = _fused(pp, th, q, qd, qdr, qddr, y, ws)
+        for a, b in zip(given, own):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_adaptive_law_on_the_panda_equals_its_equations():
     """τ = Y_SL θ̂ − K r, f̂ = −Y_SL θ̂ and f_true = −Y_SL θ + τ_in − τ, from the explicit
     regressor at the recorded states (deadzone on).  (θ̂̇ = −Γ Y_SLᵀ r is checked by the

@@ -856,8 +856,10 @@ def dynamics_solve(pp, tau, ws, qdd):
 def _cholesky_solve(L, n, x):
     """x ← M⁻¹ x for the symmetric positive-definite M in the lower triangle of the flat
     L[i*n + j] (j ≤ i; the upper triangle is not read): M = L Lᵀ in place, then the two
-    triangular solves.  A pivot that is not positive (M not positive definite in floating
-    point) makes x NaN."""
+    triangular solves.  The diagonal keeps 1 / L_jj, so that each pivot costs one
+    division and the solves none (7 divisions instead of 42 at n = 7, off the solves'
+    chains of dependent operations).  A pivot that is not positive (M not positive
+    definite in floating point) makes x NaN."""
     for j in range(n):
         d = L[j * n + j]
         for k in range(j):
@@ -866,23 +868,23 @@ def _cholesky_solve(L, n, x):
             for i in range(n):  # undefined, and the loop reports the non-finite state
                 x[i] = np.nan
             return
-        d = np.sqrt(d)
-        L[j * n + j] = d
+        inv = 1.0 / np.sqrt(d)
+        L[j * n + j] = inv
         for i in range(j + 1, n):
             s = L[i * n + j]
             for k in range(j):
                 s -= L[i * n + k] * L[j * n + k]
-            L[i * n + j] = s / d
+            L[i * n + j] = s * inv
     for i in range(n):
         s = x[i]
         for k in range(i):
             s -= L[i * n + k] * x[k]
-        x[i] = s / L[i * n + i]
+        x[i] = s * L[i * n + i]
     for i in range(n - 1, -1, -1):
         s = x[i]
         for k in range(i + 1, n):
             s -= L[k * n + i] * x[k]
-        x[i] = s / L[i * n + i]
+        x[i] = s * L[i * n + i]
 
 
 @njit(cache=True, _nrt=False)

@@ -108,26 +108,32 @@ def law(ckind, plant_kind, pp, cp, t, sig, c2, s2, xv, xo, dxv, dxo, work, warm,
 
 
 @njit(cache=True, _nrt=False, inline='always')
-def on_plant(ckind, plant_kind, cp):
+def on_plant(ckind, plant_kind, cp, zaxis):
     """True if the law, evaluated at the plant's own state (ideal sensing: a continuous
-    controller and no predictor), takes the plant's M(q) and b(q, q̇) that the forward
-    dynamics forms (:func:`.plants.form_into`) instead of its own inverse-dynamics pass:
-    computed torque on a chain whose model is the plant's
-    (:func:`.laws.computed_torque.law_on_plant`)."""
-    if ckind == COMPUTED_TORQUE:
-        if plant_kind == plants.CHAIN:
+    controller and no predictor), takes what the plant's forward dynamics forms at that
+    state (:func:`.plants.form_into`) instead of computing it again: computed torque on a
+    chain whose model is the plant's takes M(q) and b(q, q̇)
+    (:func:`.laws.computed_torque.law_on_plant`), the adaptive law on a z-axis chain
+    (``zaxis``: :func:`.plants.z_axes`) the link rotations
+    (:func:`.laws.adaptive.law_on_frames`)."""
+    if plant_kind == plants.CHAIN:
+        if ckind == COMPUTED_TORQUE:
             return computed_torque.plant_model(cp)
+        if ckind == ADAPTIVE:
+            return zaxis
     return False
 
 
 @njit(cache=True, _nrt=False, inline='always')
-def law_on_plant(ckind, cp, sig, work, pws):
-    """:func:`law` for a law of :func:`on_plant`, the plant's M and b formed in its work
-    array ``pws``: r (5.2) and τ into ``sig``.  Returns False (no such law has an estimate)."""
+def law_on_plant(ckind, pp, cp, sig, xv, xo, dxv, dxo, work, pws, record):
+    """:func:`law` for a law of :func:`on_plant`, the plant's M, b and link rotations formed
+    in its work array ``pws``: r (5.2), τ, the state derivative and f̂ (and, if
+    ``record``, f_rigid) as :func:`law`.  Returns True if the law has an estimate f̂."""
     alpha = cp[0]
     for j in range(sig.shape[1]):
         sig[R, j] = sig[E_DOT, j] + alpha * sig[E, j]
+    if ckind == ADAPTIVE:
+        return adaptive.law_on_frames(pp, cp, sig, xv, xo, dxv, dxo, work, pws, record)
     if ckind == COMPUTED_TORQUE:
         return computed_torque.law_on_plant(cp, sig, work, pws)
     return False
-

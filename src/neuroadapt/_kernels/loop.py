@@ -72,8 +72,9 @@ def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pw
     ``held == 2``: only τ is (the previous step's last stage, at the same t), so the law
     is skipped and the actuator runs (it commits its step on the first stage).
 
-    A law that uses the plant's own M(q) and b(q, q̇) (:func:`.controllers.on_plant`:
-    computed torque on a chain) gets them under ideal sensing (a continuous controller,
+    A law that uses the plant's own M(q) and b(q, q̇) or link rotations
+    (:func:`.controllers.on_plant`: computed torque on a chain, the adaptive law on a
+    z-axis chain) gets them under ideal sensing (a continuous controller,
     no predictor: the law's (q, q̇) is x's): the forward dynamics is split around the law
     and the actuator, :func:`.plants.form_into` before and :func:`.plants.solve_into`
     after, so M and b are formed once for both.
@@ -99,12 +100,13 @@ def rhs(t, x, dx, sig, plant_kind, pp, ap, rp, ckind, cp, work, warm, sp, hs, pw
     else:
         # a delay predictor feeds the law x̂(t + τ̂_d) (:mod:`.predictor`)
         pi = predictor.find(ap)
-        if pi < 0 and controllers.on_plant(ckind, plant_kind, cp):
+        if pi < 0 and controllers.on_plant(ckind, plant_kind, cp, zaxis):
             # ideal sensing (continuous, no predictor): the law's (q, q̇) is the plant's,
-            # so it takes the plant's M and b, formed here for the forward dynamics too
+            # so it takes the plant's M and b (or link rotations), formed here for the
+            # forward dynamics too
             plants.form_into(plant_kind, pp, x, n, pws, zaxis)
             formed = True
-            has_est = controllers.law_on_plant(ckind, cp, sig, work, pws)
+            has_est = controllers.law_on_plant(ckind, pp, cp, sig, x, 2 * n, dx, 2 * n, work, pws, record)
         else:
             if pi >= 0:
                 c2, s2 = predictor.before_law(plant_kind, pp, ap, rp, pi, t, sig, hs, pws)

@@ -157,6 +157,28 @@ def chain_adaptive(pp, alpha, K, Gamma, ell, sig, xv, xo, dxv, dxo, work, record
     chain_references(alpha, sig, work, 0)
     _chain_ops.slotine_li(pp, xv[xo:xo + p], sig[Q_M], sig[QD_M], work[0:n], work[n:2 * n], sig[R], Gamma, ell,
                           True, record, work[16 * n:], work[2 * n:3 * n], dxv[dxo:dxo + p], work[3 * n:4 * n])
+    _chain_adaptive_out(K, sig, work, record)
+
+
+@njit(cache=True, _nrt=False, inline='always')
+def chain_adaptive_frames(pp, alpha, K, Gamma, ell, sig, xv, xo, dxv, dxo, work, record, frames):
+    """:func:`chain_adaptive` on a z-axis chain whose link rotations at the measured q are
+    in ``frames``, the plant's work array after :func:`..chain.dynamics_form` at that q
+    (ideal sensing): the pass takes them instead of computing them
+    (:func:`._chain_ops.slotine_li_z`), the same numbers bit for bit."""
+    n = sig.shape[1]
+    p = 13 * n
+    chain_references(alpha, sig, work, 0)
+    _chain_ops.slotine_li_z(pp, xv[xo:xo + p], sig[Q_M], sig[QD_M], work[0:n], work[n:2 * n], sig[R], Gamma, ell,
+                            True, record, work[16 * n:], frames, True, work[2 * n:3 * n], dxv[dxo:dxo + p],
+                            work[3 * n:4 * n])
+    _chain_adaptive_out(K, sig, work, record)
+
+
+@njit(cache=True, _nrt=False, inline='always')
+def _chain_adaptive_out(K, sig, work, record):
+    """f̂ = −Y_SL θ̂, τ = −f̂ − K r and (``record``) f_rigid from the pass's Y θ̂, Y θ."""
+    n = sig.shape[1]
     for i in range(n):
         fh = -work[2 * n + i]
         sig[F_HAT, i] = fh

@@ -8,7 +8,7 @@ from numba import njit
 from .. import plants
 from ..layout import at, slots
 from ..signals import E_DOT, F_HAT, F_TRUE, QD_M, QDD_DES, R, TAU
-from ._common import chain_adaptive, f_rigid, leakage, regressor_control
+from ._common import chain_adaptive, chain_adaptive_frames, f_rigid, leakage, regressor_control
 
 CODE = 3
 #: ``leakage``: the code of :mod:`._common` (LEAK_NONE, LEAK_SIGMA, LEAK_SIGMA_E).
@@ -57,3 +57,15 @@ def law_adaptive(plant_kind, pp, cp, sig, c2, s2, xv, xo, dxv, dxo, work, record
         dxv[dxo + k] = Gamma * (work[k] * r0 + work[7 + k] * r1) - Gamma * ell * xv[xo + k]
     return True
 
+
+
+@njit(cache=True, _nrt=False, inline='always')
+def law_on_frames(pp, cp, sig, xv, xo, dxv, dxo, work, pws, record):
+    """:func:`law_adaptive` on a z-axis chain under ideal sensing, with the link rotations
+    the plant's :func:`..chain.dynamics_form` left in its work array ``pws`` at the same q
+    (:func:`._common.chain_adaptive_frames`): the same numbers, 7 sin/cos pairs and
+    rotations fewer an evaluation."""
+    ell = leakage(int(cp[at(cp, S_LEAK)]), cp[at(cp, S_SIGMA)], sig)
+    chain_adaptive_frames(pp, cp[0], cp[at(cp, S_K)], cp[at(cp, S_GAMMA)], ell, sig, xv, xo, dxv, dxo, work,
+                          record, pws)
+    return True

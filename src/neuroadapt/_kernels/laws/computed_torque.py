@@ -52,14 +52,17 @@ def _acceleration(cp, sig, work):
 @njit(cache=True, _nrt=False)
 def law_computed_torque(plant_kind, cp, sig, work):
     """a = q̈_d − K_d ė − K_p e into work[0:n], then τ = M̂ a + b̂ by one inverse-dynamics
-    pass of the model at the measured (q, q̇) (a chain: the fused RNEA
-    :func:`._chain_ops.rnea`; else :func:`..plants.inverse_dynamics`); the model's work
-    array is work[n:]."""
+    pass of the model at the measured (q, q̇) (a z-axis chain: the chain's z-axis RNEA
+    :func:`..chain.rnea`; another chain: the fused RNEA :func:`._chain_ops.rnea`; else
+    :func:`..plants.inverse_dynamics`); the model's work array is work[n:]."""
     n = sig.shape[1]
     model = cp[at(cp, S_MODEL):]
     _acceleration(cp, sig, work)
     if plant_kind == plants.CHAIN:
-        _chain_ops.rnea(model, sig[Q_M], sig[QD_M], work[0:n], work[n:], sig[TAU])
+        if chain.all_revolute_z(model):
+            chain.rnea(model, sig[Q_M], sig[QD_M], work[0:n], work[n:], sig[TAU])
+        else:
+            _chain_ops.rnea(model, sig[Q_M], sig[QD_M], work[0:n], work[n:], sig[TAU])
     else:
         plants.inverse_dynamics(plant_kind, model, sig[Q_M], sig[QD_M], work[0:n], work[n:], sig[TAU])
     return False
