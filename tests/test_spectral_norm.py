@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from neuroadapt._kernels import spectral as sp
 from neuroadapt._kernels.spectral import spectral_norm
 
 EPS = np.finfo(float).eps
@@ -207,6 +208,39 @@ def test_warm_vector_on_the_wrong_singular_vector():
             got, v_out = _norm(A, Vt[j])
             assert abs(got - 1.0) <= _tol(A)
             assert abs(abs(v_out @ Vt[0]) - 1.0) < 1e-8
+
+
+@pytest.mark.parametrize("gap", [0.5, 0.05])
+@pytest.mark.parametrize("delta", [1e-2, 3e-2, 1e-1])
+def test_retry_from_the_improved_vector(gap, delta):
+    """A warm vector at angle ≈ δ from the top one (as at coarse time steps): one step
+    leaves it at ≈ δ³, not yet at rounding level, so neither certificate nor the second
+    factorisation accepts; the retry from that vector (≈ δ⁹) is certified, gives σ₁ to
+    the documented bound and returns the top vector, without Jacobi."""
+    sv = [1.0, 1.0 - gap, 0.5, 0.3, 0.1]
+    for seed in range(5):
+        A = np.ascontiguousarray(_with_singular_values(11, 10, sv, seed=seed))
+        _, _, Vt = np.linalg.svd(A)
+        d = np.random.default_rng(seed + 100).normal(size=10)
+        d -= (d @ Vt[0]) * Vt[0]
+        v = Vt[0] + delta * d / np.linalg.norm(d)
+        value, path = sp.spectral_norm_path(A.reshape(-1), 0, 11, 10, v, 0, np.zeros(210))
+        assert sp.PATH_RETRY < path < sp.PATH_JACOBI
+        assert abs(value - np.linalg.norm(A, 2)) <= _tol(A) * np.linalg.norm(A, 2)
+        assert abs(abs(v @ Vt[0]) - 1.0) < 1e-12
+
+
+def test_paths_of_the_first_step_and_of_jacobi():
+    """A converged warm vector ends on the first step's certificates, a cold start on
+    Jacobi, a vector far from the top one (δ ≈ 1) on Jacobi after a failed retry."""
+    A = np.ascontiguousarray(_with_singular_values(11, 10, [1.0, 0.6, 0.5, 0.3, 0.1], seed=4))
+    _, _, Vt = np.linalg.svd(A)
+    s = np.zeros(210)
+    for v, paths in ((Vt[0].copy(), (sp.PATH_TEMPLE, sp.PATH_PD)), (np.zeros(10), (sp.PATH_JACOBI,)),
+                     (Vt[0] + Vt[3], (sp.PATH_JACOBI,))):
+        value, path = sp.spectral_norm_path(A.reshape(-1), 0, 11, 10, v, 0, s)
+        assert path in paths
+        assert abs(value - 1.0) <= _tol(A)
 
 
 def test_deterministic():

@@ -70,9 +70,12 @@ def sum_squares(a, o, m):
 def _gram(a, ao, m, k, s):
     """s[0:k²] = G = AᵀA for A = a[ao:ao + m k] (m × k row-major), full and symmetric.
 
-    The upper triangle in tiles of two rows of G against 8, 4, 2 or 1 columns: up to
-    16 independent sums over the m rows of A in one loop, sharing their loads (the
+    The upper triangle in tiles of two rows of G against 4, 2 or 1 columns: up to 8
+    independent sums over the m rows of A in one loop, sharing their loads (the
     loop-carried latency, not the flops, is what costs at k = 10); then mirrored.
+    Each entry is the plain dot product in row order.  Tiles of 2 × 8 (16 sums) were
+    used before: with the 8 loaded columns they need more than the 16 SIMD
+    registers, and the spilled sums made the Gram matrix ≈ 20 % slower.
     """
     kk = _u(k)
     base = _u(ao)
@@ -81,73 +84,6 @@ def _gram(a, ao, m, k, s):
         cc = _u(c)
         ce = _u(c + 1) if c + 1 < k else cc
         d = c
-        while d + 8 <= k:
-            dd = _u(d)
-            a0 = 0.0
-            a1 = 0.0
-            a2 = 0.0
-            a3 = 0.0
-            a4 = 0.0
-            a5 = 0.0
-            a6 = 0.0
-            a7 = 0.0
-            b0 = 0.0
-            b1 = 0.0
-            b2 = 0.0
-            b3 = 0.0
-            b4 = 0.0
-            b5 = 0.0
-            b6 = 0.0
-            b7 = 0.0
-            b = base
-            for _ in range(m):
-                x = a[b + cc]
-                y = a[b + ce]
-                q = b + dd
-                q0 = a[q]
-                q1 = a[q + _1]
-                q2 = a[q + _2]
-                q3 = a[q + _3]
-                q4 = a[q + _4]
-                q5 = a[q + _5]
-                q6 = a[q + _6]
-                q7 = a[q + _7]
-                a0 += x * q0
-                a1 += x * q1
-                a2 += x * q2
-                a3 += x * q3
-                a4 += x * q4
-                a5 += x * q5
-                a6 += x * q6
-                a7 += x * q7
-                b0 += y * q0
-                b1 += y * q1
-                b2 += y * q2
-                b3 += y * q3
-                b4 += y * q4
-                b5 += y * q5
-                b6 += y * q6
-                b7 += y * q7
-                b += kk
-            p = cc*kk + dd
-            r = ce*kk + dd
-            s[p] = a0
-            s[p + _1] = a1
-            s[p + _2] = a2
-            s[p + _3] = a3
-            s[p + _4] = a4
-            s[p + _5] = a5
-            s[p + _6] = a6
-            s[p + _7] = a7
-            s[r] = b0
-            s[r + _1] = b1
-            s[r + _2] = b2
-            s[r + _3] = b3
-            s[r + _4] = b4
-            s[r + _5] = b5
-            s[r + _6] = b6
-            s[r + _7] = b7
-            d += 8
         while d + 4 <= k:
             dd = _u(d)
             a0 = 0.0
@@ -325,12 +261,37 @@ def _ldl_solve(s, k, f0, w0, v, vo):
 
 @njit(cache=True, fastmath=_FM)
 def _matvec(s, k, x, xo, y, yo):
-    """y[yo:yo + k] = G x[xo:xo + k] (G = s[0:k²]), two rows at a time; returns xᵀGx."""
+    """y[yo:yo + k] = G x[xo:xo + k] (G = s[0:k²]), four rows at a time, then two, then
+    one (each sum in column order); returns xᵀGx, summed over the rows in pairs."""
     kk = _u(k)
     X = _u(xo)
     Y = _u(yo)
     rho = 0.0
     c = 0
+    while c + 3 < k:
+        g = _u(c) * kk
+        h = g + kk
+        g2 = h + kk
+        h2 = g2 + kk
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        a3 = 0.0
+        for d in range(k):
+            dd = _u(d)
+            xd = x[X + dd]
+            a0 += s[g + dd] * xd
+            a1 += s[h + dd] * xd
+            a2 += s[g2 + dd] * xd
+            a3 += s[h2 + dd] * xd
+        cc = _u(c)
+        y[Y + cc] = a0
+        y[Y + cc + _1] = a1
+        y[Y + cc + _2] = a2
+        y[Y + cc + _3] = a3
+        rho += a0 * x[X + cc] + a1 * x[X + cc + _1]
+        rho += a2 * x[X + cc + _2] + a3 * x[X + cc + _3]
+        c += 4
     while c + 1 < k:
         g = _u(c) * kk
         h = g + kk
@@ -367,14 +328,26 @@ def _eigh_top(s, k, v, vo, trace):
     return math.ldexp(top_eigenpair(s, 0, k, k * k, v, vo), e)
 
 
+# How spectral_norm_path's value was obtained: the closed form (k ≤ 2, or a zero or
+# non-finite G), one of the three certificates of the warm-started step (plus
+# PATH_RETRY when it was the retry's), or Jacobi.
+PATH_CLOSED = 0
+PATH_TEMPLE = 1
+PATH_PD = 2
+PATH_SECOND = 3
+PATH_RETRY = 3
+PATH_JACOBI = 7
+
+
 @njit(cache=True)
-def spectral_norm_flat(a, ao, m, k, v, vo, s):
-    """σ₁ of the m × k row-major matrix a[ao:ao + m k]; see :func:`spectral_norm`."""
+def spectral_norm_path(a, ao, m, k, v, vo, s):
+    """(σ₁, path) of the m × k row-major matrix a[ao:ao + m k]: the value of
+    :func:`spectral_norm` and how it was obtained (``PATH_*``)."""
     if k == 1:
         acc = 0.0
         for i in range(m):
             acc += a[ao + i] * a[ao + i]
-        return np.sqrt(acc)
+        return np.sqrt(acc), PATH_CLOSED
     if k == 2:
         p = 0.0
         b = 0.0
@@ -386,7 +359,7 @@ def spectral_norm_flat(a, ao, m, k, v, vo, s):
             b += x0 * x1
             d += x1 * x1
         h = 0.5 * (p - d)
-        return np.sqrt(0.5 * (p + d) + np.sqrt(h * h + b * b))
+        return np.sqrt(0.5 * (p + d) + np.sqrt(h * h + b * b)), PATH_CLOSED
     f0 = k * k
     w0 = 2 * k * k
     kk = _u(k)
@@ -400,57 +373,71 @@ def spectral_norm_flat(a, ao, m, k, v, vo, s):
         trace += s[cc * kk + cc]
         nv += v[V0 + cc] * v[V0 + cc]
     if not trace > 0.0:
-        return 0.0
+        return 0.0, PATH_CLOSED
     if not trace < np.inf:
-        return np.inf
+        return np.inf, PATH_CLOSED
     if nv > 0.0 and nv < np.inf:
         # rounding bound of a Rayleigh quotient / residual of a unit vector:
         # γ_2k ‖|G|‖₂ ≤ 2kε ‖G‖_F ≤ 2kε tr G (plus the normalisation)
         err = 2.0 * (k + 2) * EPS * trace
-        # Rayleigh shift ρ₀ = vᵀGv / vᵀv (v need not be normalised)
-        rho0 = _matvec(s, k, v, vo, s, w0) / nv
-        # shift just above ρ₀: if v is already converged, μ₀I − G is positive definite
-        # and certifies λ_max ≤ μ₀ directly
-        mu0 = rho0 * (1.0 + 0.5 * PD_TOL * k)
-        neg, S = _ldl(s, k, mu0, f0, w0)
-        if neg >= 0:
+        # the warm-started step, and once more from its improved vector
+        for attempt in range(2):
+            retry = attempt * PATH_RETRY
+            # Rayleigh shift ρ₀ = vᵀGv / vᵀv (v need not be normalised)
+            rho0 = _matvec(s, k, v, vo, s, w0) / nv
+            # shift just above ρ₀: if v is already converged, μ₀I − G is positive
+            # definite and certifies λ_max ≤ μ₀ directly
+            mu0 = rho0 * (1.0 + 0.5 * PD_TOL * k)
+            neg, S = _ldl(s, k, mu0, f0, w0)
+            if neg < 0:
+                break
             # one Rayleigh-quotient step: w = (μ₀I − G)⁻¹ v
             _ldl_solve(s, k, f0, w0, v, vo)
             nw = 0.0
             for c in range(k):
                 x = s[W + _u(c)]
                 nw += x * x
-            if nw > 0.0 and nw < np.inf:
-                scale = 1.0 / np.sqrt(nw)
-                for c in range(k):
-                    v[V0 + _u(c)] = s[W + _u(c)] * scale
-                # ρ₁ = vᵀGv and the residual ‖Gv − ρ₁v‖ of the new unit v
-                rho1 = _matvec(s, k, v, vo, s, w0)
-                res = 0.0
-                for c in range(k):
-                    dd = s[W + _u(c)] - rho1 * v[V0 + _u(c)]
-                    res += dd * dd
-                # M + E has `neg` negative eigenvalues, ‖E‖ ≤ γ_{k+1} S:
-                # G has at most `neg` eigenvalues above α = μ₀ + γ_{k+1} S
-                alpha = mu0 + 2.0 * (k + 1) * EPS * S
-                if neg == 1:
-                    # exactly one eigenvalue (λ_max) above α, so by Temple's inequality
-                    # ρ₁ ≤ λ_max ≤ ρ₁ + ‖r₁‖² / (ρ₁ − α)
-                    den = rho1 - err - alpha
-                    rr = np.sqrt(res) + 2.0 * err
-                    if den > 0.0 and rr * rr <= TEMPLE_TOL * rho1 * den:
-                        return np.sqrt(rho1)
-                elif neg == 0:
-                    # λ_max ≤ α, and ρ₀, ρ₁ ≤ λ_max
-                    best = max(rho0, rho1)
-                    if alpha - best <= PD_TOL * k * best:
-                        return np.sqrt(best)
-                # second factorisation: μI − G positive definite proves λ_max ≤ μ + γ S
-                mu = rho1 * (1.0 + 0.25 * PD_TOL * k)
-                neg2, S2 = _ldl(s, k, mu, f0, w0)
-                if neg2 == 0 and mu + 2.0 * (k + 1) * EPS * S2 - rho1 <= PD_TOL * k * rho1:
-                    return np.sqrt(rho1)
-    return np.sqrt(max(_eigh_top(s, k, v, vo, trace), 0.0))
+            if not (nw > 0.0 and nw < np.inf):
+                break
+            scale = 1.0 / np.sqrt(nw)
+            for c in range(k):
+                v[V0 + _u(c)] = s[W + _u(c)] * scale
+            # ρ₁ = vᵀGv and the residual ‖Gv − ρ₁v‖ of the new unit v
+            rho1 = _matvec(s, k, v, vo, s, w0)
+            res = 0.0
+            for c in range(k):
+                dd = s[W + _u(c)] - rho1 * v[V0 + _u(c)]
+                res += dd * dd
+            # M + E has `neg` negative eigenvalues, ‖E‖ ≤ γ_{k+1} S:
+            # G has at most `neg` eigenvalues above α = μ₀ + γ_{k+1} S
+            alpha = mu0 + 2.0 * (k + 1) * EPS * S
+            if neg == 1:
+                # exactly one eigenvalue (λ_max) above α, so by Temple's inequality
+                # ρ₁ ≤ λ_max ≤ ρ₁ + ‖r₁‖² / (ρ₁ − α)
+                den = rho1 - err - alpha
+                rr = np.sqrt(res) + 2.0 * err
+                if den > 0.0 and rr * rr <= TEMPLE_TOL * rho1 * den:
+                    return np.sqrt(rho1), retry + PATH_TEMPLE
+            elif neg == 0:
+                # λ_max ≤ α, and ρ₀, ρ₁ ≤ λ_max
+                best = max(rho0, rho1)
+                if alpha - best <= PD_TOL * k * best:
+                    return np.sqrt(best), retry + PATH_PD
+            # second factorisation: μI − G positive definite proves λ_max ≤ μ + γ S
+            mu = rho1 * (1.0 + 0.25 * PD_TOL * k)
+            neg2, S2 = _ldl(s, k, mu, f0, w0)
+            if neg2 == 0 and mu + 2.0 * (k + 1) * EPS * S2 - rho1 <= PD_TOL * k * rho1:
+                return np.sqrt(rho1), retry + PATH_SECOND
+            nv = 0.0
+            for c in range(k):
+                nv += v[V0 + _u(c)] * v[V0 + _u(c)]
+    return np.sqrt(max(_eigh_top(s, k, v, vo, trace), 0.0)), PATH_JACOBI
+
+
+@njit(cache=True)
+def spectral_norm_flat(a, ao, m, k, v, vo, s):
+    """σ₁ of the m × k row-major matrix a[ao:ao + m k]; see :func:`spectral_norm`."""
+    return spectral_norm_path(a, ao, m, k, v, vo, s)[0]
 
 
 @njit(cache=True)
@@ -458,7 +445,7 @@ def spectral_norm(A, v, s):
     """Largest singular value σ₁ of A (m × k, C order), MATLAB ``norm(A)`` (docs/conventions.md §5.7).
 
     σ₁² = λ_max(G), G = AᵀA.  For k ≤ 2 in closed form,
-    λ_max = (a + d)/2 + √(((a − d)/2)² + b²).  Otherwise one Rayleigh-quotient step
+    λ_max = (a + d)/2 + √(((a − d)/2)² + b²).  Otherwise a Rayleigh-quotient step
     warm-started from ``v`` (length k: the previous evaluation's top eigenvector,
     updated in place), whose single factorisation also certifies the result:
 
@@ -475,22 +462,29 @@ def spectral_norm(A, v, s):
        No negative pivot: λ_max ≤ α, accepted if α − ρ ≤ 64 k ε ρ.
        Otherwise (v moved a lot, a near-converged v between the two tests, or v on
        another eigenvector) a second LDLᵀ of μI − G, μ = ρ₁ (1 + 16 k ε), all pivots
-       positive proves λ_max ≤ μ + γ_{k+1} S (accepted within 64 k ε); and if that
-       fails too, or on a cold start (``v = 0``), cyclic Jacobi (:mod:`.symeig`)
-       gives λ_max and resets ``v``.
+       positive proves λ_max ≤ μ + γ_{k+1} S (accepted within 64 k ε);
+    5. if that fails too, steps 1–4 once more from the improved v (a warm vector
+       that was not yet converged, e.g. at coarse time steps, where consecutive
+       matrices differ more: the second step reaches rounding level);
+    6. and if the retry fails, or on a cold start (``v = 0``), cyclic Jacobi
+       (:mod:`.symeig`) gives λ_max and resets ``v``.
 
     Since every ρ is a Rayleigh quotient (≤ λ_max) and the certificate bounds
     λ_max from above, the result can never be a smaller eigenvalue.  The relative
     error of σ₁ is ≤ 16 ε + (k + 2) ε tr G / λ_max on the main path (≈ 1.3e-14 for
     the MLNN's V̂), ≤ 32 k ε on the others, and in practice a few ε.
-    Deterministic: the same A and v give the same result.
+    Deterministic: the same A and v give the same result.  The retry (step 5) only
+    runs where Jacobi ran before it was added, so a call that did not reach Jacobi
+    gives the same bits as before; one that did may now differ from Jacobi's result
+    in its last bits (both within the bound), and so may the next calls' warm vectors.
 
     ``s`` is scratch of length ≥ 2 k² + k.  Cost per call (k = 10, m = 11), main
-    path: Gram in 2 × 8/4/2/1 tiles 2·60·11 = 1 320 flops, two Rayleigh quotients
+    path: Gram in 2 × 4/2/1 tiles 2·60·11 = 1 320 flops, two Rayleigh quotients
     2·(2k² + 2k) = 440, LDLᵀ with the bound S ≈ k³/3 + 2k² ≈ 565, the two triangular
     solves 190, vector updates ≈ 85: ≈ 2 600 flops; ≈ 0.5 µs on the recorded V̂(t)
     of the thesis run (the previous LU + Cholesky version: ≈ 1.7 µs on the same
-    machine).  The second factorisation (≈ 565 more) runs on ≈ 2–14 % of the calls,
+    machine).  The second factorisation (≈ 565 more) runs on ≈ 2–14 % of the calls
+    at the thesis's step (a third at dt = 1/300), the retry on ≈ 1.6 % at dt = 1/300,
     Jacobi only on a cold start.  The flops hardly changed: the time goes
     to the latency of short dependent loops, which the tiling, one factorisation
     instead of two, unsigned indices (no wraparound test per access) and FMA
