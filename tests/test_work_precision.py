@@ -38,7 +38,11 @@ def test_rk4_error_falls_with_dt_and_all_reach_the_reference(short_pid):
         assert small < big / 1.5 or small <= floor, errs
     assert c["observed_order_rk4"] is None or c["observed_order_rk4"] > 0.8
     impls = set(c["impls"])
-    assert {wp.NA_RK4, "scipy RK45", "scipy DOP853", "scipy LSODA", "neuroadapt solve_ivp DOP853"} <= impls
+    assert {wp.NA_RK4, wp.NA_SWITCH, "scipy RK45", "scipy DOP853", "scipy LSODA", "neuroadapt solve_ivp DOP853"} <= impls
+    sw = sorted((r for r in c["rows"] if r["impl"] == wp.NA_SWITCH), key=lambda r: -r["value"])
+    assert [r["status"] for r in sw] == ["ok"] * len(wp.SHORT["switch_m"])
+    for big, small in zip(sw, sw[1:]):  # the switch integrator converges too
+        assert small["error_rad"] < big["error_rad"] or small["error_rad"] <= floor, sw
     for impl in impls:  # the tightest setting of each is close to the reference
         tight = min((r for r in c["rows"] if r["impl"] == impl), key=lambda r: r["value"])
         assert tight["status"] == "ok" and tight["error_rad"] < 1e-5, (impl, tight)

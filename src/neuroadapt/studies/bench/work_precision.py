@@ -25,7 +25,8 @@ over its own settings (a step, or a tolerance), and measures
   are resolved.
 * the **time**: the median of ``reps`` (5) runs, the implementations taking turns
   (every setting of every implementation once, then again, …) after one warm-up run of
-  each implementation, both as wall time and as CPU time of the process
+  each implementation (uncapped for neuroadapt's own: it compiles its kernels on a cold
+  cache), both as wall time and as CPU time of the process
   (``time.process_time``; every implementation runs on one thread).  In full mode the
   tables and the figure use the CPU time: on a shared machine it leaves out the time
   other processes hold the core, which wall time does not (the wall times are in the
@@ -39,6 +40,9 @@ Implementations (a case without a numpy baseline has the first two only):
 
 * ``neuroadapt RK4`` — :func:`neuroadapt.simulate`, compiled fixed-step RK4, over
   dt = 0.01 s / m (recording every m-th step, on the 0.01 s grid);
+* ``neuroadapt switch`` — ``simulation.method = "switch"``: the same RK4 with the inverse
+  deadzone's switch at τ = 0 located and slid on (:mod:`neuroadapt._kernels.switch`), over
+  the same dt = 0.01 s / m (a case it does not serve has no such row);
 * ``neuroadapt solve_ivp RK45`` / ``DOP853`` — ``simulation.method = "solve_ivp"``:
   scipy's adaptive solvers on the compiled right-hand side, over rtol (atol = rtol/100);
 * ``scipy RK45`` / ``DOP853`` / ``LSODA`` — ``scipy.integrate.solve_ivp`` on the plain
@@ -101,12 +105,14 @@ CAP = 20.0
 CHECK = "solve_ivp DOP853 rtol 1e-8 atol 1e-10"
 
 FULL = {"horizon": 10.0, "reps": 5, "cap": CAP, "rk4_m": (1, 2, 5, 10, 20, 40, 80, 160, 320),
+        "switch_m": (1, 2, 4, 8, 16, 32, 64),
         "rtols": (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7), "ref_m": REF_M, "check_cap": 300.0, "clock": "cpu"}
-SHORT = {"horizon": 0.2, "reps": 2, "cap": 10.0, "rk4_m": (2, 4, 8, 16),
+SHORT = {"horizon": 0.2, "reps": 2, "cap": 10.0, "rk4_m": (2, 4, 8, 16), "switch_m": (2, 4, 8, 16),
          "rtols": (1e-3, 1e-5, 1e-7), "ref_m": 256, "check_cap": 10.0, "clock": "wall"}
 
 #: The implementations, in the order of the table and the figure.
 NA_RK4 = "neuroadapt RK4"
+NA_SWITCH = "neuroadapt switch"
 NA_IVP = ("RK45", "DOP853")
 SCIPY = ("RK45", "DOP853", "LSODA")
 CONTROL = "python-control"
@@ -182,6 +188,15 @@ def _rk4(s, m: int):
     return lambda: simulate(s).q
 
 
+def _switch(s, m: int):
+    """``simulation.method = "switch"`` at dt = GRID / m; raises ScenarioError for a
+    scenario the method does not serve."""
+    from ...simulation.simulate import simulate
+
+    s = s.with_overrides({"simulation.method": "switch", "simulation.dt": GRID / m, "simulation.stride": m})
+    return lambda: simulate(s).q
+
+
 def _na_ivp(s, method: str, rtol: float, atol: float | None = None, m: int = 10):
     """``simulation.method = "solve_ivp"``; dt = GRID / m sets its evaluation budget
     (:data:`neuroadapt.simulation.simulate.SOLVE_IVP_EVALUATIONS_PER_STEP` per step dt), not its steps."""
@@ -225,7 +240,13 @@ def _settings(case: str, s, cfg: dict, have_control: bool) -> list[_Setting]:
 
     n = s.plant.n
     grid = np.arange(round(s.simulation.horizon / GRID) + 1) * GRID
+    from ...errors import ScenarioError
+
     out = [_Setting(NA_RK4, "dt", GRID / m, _rk4(s, m)) for m in cfg["rk4_m"]]
+    try:
+        out += [_Setting(NA_SWITCH, "dt", GRID / m, _switch(s, m)) for m in cfg["switch_m"]]
+    except ScenarioError:  # a scenario the switch integrator does not serve
+        pass
     for method in NA_IVP:
         out += [_Setting(f"neuroadapt solve_ivp {method}", "rtol", r, _na_ivp(s, method, r)) for r in cfg["rtols"]]
     base = CASES[case][3]
@@ -265,9 +286,9 @@ def _timed(st: _Setting, cap: float) -> np.ndarray | None:
     return q
 
 
-def _observed_order(settings: list[_Setting], floor: float) -> float | None:
+def _observed_order(settings: list[_Setting], floor: float, impl: str = NA_RK4) -> float | None:
     pts = [(math.log(st.value), math.log(st.error)) for st in settings
-           if st.impl == NA_RK4 and st.status == "ok" and st.error > 10 * floor]
+           if st.impl == impl and st.status == "ok" and st.error > 10 * floor]
     if len(pts) < 2:
         return None
     x, y = np.array(pts).T
@@ -298,6 +319,10 @@ def _bench_case(case: str, cfg: dict, have_control: bool, log) -> dict:
     impls = list(dict.fromkeys(st.impl for st in settings))
     for impl in impls:  # warm-up (compilation, imports) at the loosest setting, not timed
         first = next(st for st in settings if st.impl == impl)
+        if impl.startswith("neuroadapt"):  # its kernels compile here on a cold cache: not capped
+            with contextlib.suppress(Exception):
+                first.run()
+            continue
         with contextlib.suppress(Exception, _Cap), _capped(cap):
             first.run()
     for rep in range(cfg["reps"]):
@@ -329,7 +354,8 @@ def _bench_case(case: str, cfg: dict, have_control: bool, log) -> dict:
     return {"scenario": s.name, "horizon_s": cfg["horizon"], "reference": {
                 "rk4_dt": GRID / cfg["ref_m"], "rk4_s": ref_s, "check": check,
                 "check_s": chk_s, "agreement_rad": agreement},
-            "observed_order_rk4": _observed_order(settings, agreement), "impls": impls, "rows": rows,
+            "observed_order_rk4": _observed_order(settings, agreement),
+            "observed_order_switch": _observed_order(settings, agreement, NA_SWITCH), "impls": impls, "rows": rows,
             "resolved": {f"{t:g}": agreement <= t / 10 for t in TARGETS}, "cheapest": cheapest(rows, impls, _KEY[cfg["clock"]]),
             "cheapest_wall": cheapest(rows, impls, "median_s"), "cheapest_cpu": cheapest(rows, impls, "cpu_median_s")}
 
@@ -421,11 +447,12 @@ def markdown(res: dict) -> str:
              "cheapest; the setting; the median wall time of that setting).", ""]
     for case, c in res["cases"].items():
         ref = c["reference"]
-        p = c["observed_order_rk4"]
+        p, ps = c["observed_order_rk4"], c.get("observed_order_switch")
         lines += [f"### {case} ({c['scenario']})", "",
                   f"Reference: RK4 dt = {ref['rk4_dt']:.4g} s; check {ref['check']}: agreement "
                   f"{ref['agreement_rad']:.2e} rad. RK4 observed order p = "
-                  + (f"{p:.2f}" if p is not None else "n/a") + ".", "",
+                  + (f"{p:.2f}" if p is not None else "n/a")
+                  + (f"; switch observed order p = {ps:.2f}" if ps is not None else "") + ".", "",
                   "| implementation | " + " | ".join(f"ε ≤ {t:g} rad" for t in TARGETS) + " |",
                   "|---|" + "---|" * len(TARGETS)]
         for impl in c["impls"]:
