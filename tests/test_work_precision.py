@@ -74,7 +74,8 @@ def test_cap_records_did_not_finish(tmp_path):
     scipy = [r for r in rows if r["impl"].startswith("scipy")]
     assert scipy and all(r["status"] == "dnf" and r["note"].startswith("did not finish in 0.0001 s") for r in scipy)
     assert all(r["median_s"] is None and r["error_rad"] is None for r in scipy)
-    assert len(rows) == len(wp.SHORT["rk4_m"]) + len(wp.SHORT["rtols"]) * (len(wp.NA_IVP) + len(wp.SCIPY) + 1)
+    assert len(rows) == (len(wp.SHORT["rk4_m"]) + len(wp.SHORT["switch_m"])
+                         + len(wp.SHORT["rtols"]) * (len(wp.NA_IVP) + len(wp.SCIPY) + 1))
     text = wp.markdown(res)
     assert "did not finish in 0.0001 s" in text
 
