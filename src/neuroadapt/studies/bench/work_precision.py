@@ -31,10 +31,12 @@ over its own settings (a step, or a tolerance), and measures
   tables and the figure use the CPU time: on a shared machine it leaves out the time
   other processes hold the core, which wall time does not (the wall times are in the
   tables and files too).  Short mode uses the wall time: its runs last milliseconds, and
-  the process CPU clock of some virtual machines ticks only every 4 ms.  A run that passes the cap (:data:`CAP` seconds of CPU time per run) is stopped
+  the process CPU clock of some virtual machines ticks only every 4 ms.  A run shorter than
+  :data:`SHORT_RUN` (50 ms) is timed as the mean of enough back-to-back runs to fill it.  A run that passes the cap (:data:`CAP` seconds of CPU time per run) is stopped
   and the setting recorded as "did not finish in N s", as are the tighter settings of
   the same implementation (they cost at least as much); a setting whose run diverges or
-  whose solver gives up is recorded as such.
+  whose solver gives up is recorded as such (a diverged step, unlike a failed one, does not
+  mark the finer settings: stability is lost at a coarse step, not at a fine one).
 
 Implementations (a case without a numpy baseline has the first two only):
 
@@ -101,6 +103,9 @@ GRID = 0.01
 REF_M = 1280
 #: Cap on one run [s] (full mode).
 CAP = 20.0
+#: A run shorter than this [s] is timed as the mean of as many back-to-back runs as fill
+#: it (the process CPU clock of some virtual machines ticks every 4 ms).
+SHORT_RUN = 0.05
 #: The second reference.
 CHECK = "solve_ivp DOP853 rtol 1e-8 atol 1e-10"
 
@@ -265,19 +270,28 @@ def _timed(st: _Setting, cap: float) -> np.ndarray | None:
     from ...errors import SimulationDiverged, SolverFailed
 
     t0, c0 = time.perf_counter(), time.process_time()
+    repeats = 1
     try:
         with _capped(cap):
             q = st.run()
+            wall = time.perf_counter() - t0
+            if wall < SHORT_RUN:  # the process CPU clock may tick every 4 ms: time several runs
+                repeats = 1 + math.ceil(SHORT_RUN / max(wall, 1e-6))
+                for _ in range(repeats - 1):
+                    st.run()
     except _Cap:
         st.status, st.note = "dnf", f"did not finish in {cap:g} s"
         return None
-    except (SolverFailed, RuntimeError) as err:  # SolverFailed first: it is a SimulationDiverged
+    except SolverFailed as err:  # first: a SolverFailed is a SimulationDiverged
         st.status, st.note = "failed", str(err).splitlines()[0][:300]
         return None
-    except SimulationDiverged as err:
+    except SimulationDiverged as err:  # a step too large for stability: a finer one may not be
         st.status, st.note = "diverged", str(err).splitlines()[0][:300]
         return None
-    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    except RuntimeError as err:
+        st.status, st.note = "failed", str(err).splitlines()[0][:300]
+        return None
+    wall, cpu = (time.perf_counter() - t0) / repeats, (time.process_time() - c0) / repeats
     if cpu > cap:  # where the timer could not stop it
         st.status, st.note = "dnf", f"did not finish in {cap:g} s"
         return None
